@@ -2,36 +2,56 @@
 
 This is the library entry point that the command line and the scenarios
 use.  It builds the :class:`~switchtwin.system.SwitchSystem`, starts it from
-static equilibrium, integrates it with the reference solver, and labels
-what came out.
+static equilibrium, integrates it on the fast path (or the reference path:
+:class:`SolverSettings`), and labels what came out.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import xarray as xr
 from numpy.typing import NDArray
 
 from switchtwin.design import Design
-from switchtwin.errors import InputError, SwitchtwinError
+from switchtwin.errors import InputError, SwitchtwinError, require_positive
+from switchtwin.fast import FastPath, FastSettings, unsupported_reason
 from switchtwin.faults import Fault
 from switchtwin.results import Result, build_dataset
 from switchtwin.solve import Trajectory, integrate
 from switchtwin.system import Controller, SwitchSystem
 
+#: The integration paths: the compiled fast path, and the reference (SciPy, error-controlled).
+PATHS = ("fast", "reference")
+
 
 @dataclass(frozen=True)
 class SolverSettings:
-    """Reference-solver settings: relative tolerance, absolute-tolerance scale,
-    output step [s] and the SciPy method."""
+    """How to integrate a run.
+
+    path: "fast" (the compiled W-method of :mod:`switchtwin.fast`, the default) or
+    "reference" (SciPy's ``method``, tight enough to serve as truth).  A system the
+    fast path cannot run (a sampled controller, an open-loop profile, a loop opened
+    for a measurement) runs on the reference path, and the result says why.
+    rtol, atol_scale: the reference path's tolerances; fast: the fast path's;
+    output_step: the sample interval of the result [s].
+    """
 
     rtol: float = 1e-5
     atol_scale: float = 1.0
     output_step: float = 1e-3
     method: str = "Radau"
+    path: str = "fast"
+    fast: FastSettings = field(default_factory=FastSettings)
+
+    def __post_init__(self) -> None:
+        if self.path not in PATHS:
+            raise InputError("solver.path", self.path, f"one of {PATHS}")
+        require_positive("solver.rtol", self.rtol)
+        require_positive("solver.atol_scale", self.atol_scale)
+        require_positive("solver.output_step", self.output_step, "s")
 
 
 def simulate(design: Design, controller: Controller, duration: float,
@@ -47,21 +67,42 @@ def simulate(design: Design, controller: Controller, duration: float,
         if not 0.0 <= moment <= duration:
             raise InputError(f"profile_times[{index}]", moment, f"within [0, {duration}] s")
     x0 = system.equilibrium()
+    events = [fault.event(system) for fault in faults]
+    fallback = unsupported_reason(system) if settings.path == "fast" else None
     try:
-        trajectory = integrate(system, x0, system.initial_mode(), duration,
-                               settings.output_step,
-                               events=[fault.event(system) for fault in faults]
-                               + system.controller_events(duration),
-                               method=settings.method, rtol=settings.rtol,
-                               atol_scale=settings.atol_scale, jacobian=system.jacobian)
+        if settings.path == "fast" and fallback is None:
+            trajectory = fast_path(system).integrate(x0, system.initial_mode(), duration,
+                                                     settings.output_step, events,
+                                                     settings.fast)
+        else:
+            trajectory = integrate(system, x0, system.initial_mode(), duration,
+                                   settings.output_step,
+                                   events=events + system.controller_events(duration),
+                                   method=settings.method, rtol=settings.rtol,
+                                   atol_scale=settings.atol_scale, jacobian=system.jacobian)
     except SwitchtwinError as error:
         if design.contact.name == "paper":
             reason = ("with the paper's literal contact law the pin-hopper force switches on "
-                      "and off discontinuously, and an error-controlled solver stops at the "
-                      "first lift-off (MODEL.md section 3); use law = \"pin-in-slot\"")
+                      "and off discontinuously and chatters, so an error-controlled solver "
+                      "cannot get past the first lift-off (MODEL.md section 3); use "
+                      "law = \"pin-in-slot\"")
             raise SwitchtwinError(f"{str(error).rstrip('.')}; {reason}") from None
         raise
-    return label(system, trajectory, profile_times, faults)
+    result = label(system, trajectory, profile_times, faults)
+    used = "fast" if settings.path == "fast" and fallback is None else "reference"
+    result.dataset.attrs["solver_path"] = used
+    if fallback:
+        result.dataset.attrs["solver_fallback"] = f"reference path used: {fallback}"
+    return result
+
+
+def fast_path(system: SwitchSystem) -> FastPath:
+    """The system packed for the fast path, kept on the system (packing is done once)."""
+    packed = system.__dict__.get("_fast_path")
+    if packed is None:
+        packed = FastPath(system)
+        system.__dict__["_fast_path"] = packed
+    return packed
 
 
 def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[float] = (),

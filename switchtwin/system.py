@@ -475,6 +475,7 @@ class SwitchSystem:
         """The same switch with another controller (parts are shared, not rebuilt)."""
         clone = object.__new__(SwitchSystem)
         clone.__dict__.update(self.__dict__)
+        clone.__dict__.pop("_fast_path", None)        # packed for the old controller
         clone.controller = controller
         clone.layout = replace(self.layout, n_controller=controller.n_states)
         return clone

@@ -19,6 +19,7 @@ from switchtwin.actuation.contact import PaperLaw
 from switchtwin.casestudy import report_scenario
 from switchtwin.design import load_design
 from switchtwin.errors import InputError, SwitchtwinError
+from switchtwin.fast import FastSettings
 from switchtwin.faults import CamJam, ParameterDrift, SensorFreeze
 from switchtwin.scenarios import load_scenario, parse_scenario, run_scenario
 from switchtwin.simulate import SolverSettings
@@ -262,5 +263,8 @@ def test_a_users_own_design_runs_end_to_end(tmp_path: Path) -> None:
 
 def test_paper_contact_law_stops_the_solver_with_a_clear_reason() -> None:
     paper = dataclasses.replace(DESIGN, contact=PaperLaw(1e7, 1e4, 1e7, 1e4))
-    with pytest.raises(SwitchtwinError, match="literal contact law"):
-        run_scenario(paper, forward("normal", duration=3.0), SETTINGS)
+    for path in ("fast", "reference"):
+        # The fast path's step budget is cut so that it gives up quickly.
+        settings = dataclasses.replace(SETTINGS, path=path, fast=FastSettings(max_steps=20_000))
+        with pytest.raises(SwitchtwinError, match="literal contact law.*lift-off"):
+            run_scenario(paper, forward("normal", duration=3.0), settings)

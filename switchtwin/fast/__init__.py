@@ -1,0 +1,240 @@
+"""The fast path: the switch integrated by a compiled, structured W-method.
+
+:class:`FastPath` packs a :class:`~switchtwin.system.SwitchSystem` (rails,
+drives, contacts, cascade, discrete mode) into flat arrays and runs the
+kernel of :mod:`switchtwin.fast.kernel` between events, with the same
+contract as the reference :func:`switchtwin.solve.integrate`: samples on
+the output grid and on both sides of every event, events applied exactly at
+their times by the fault objects themselves.
+
+What it supports: the continuous cascade (:class:`CascadedPI`, loop not
+opened), the pin-in-slot and paper contact laws, and every fault.  Anything
+else (a sampled controller, an open-loop profile, a loop opened for margins)
+raises :class:`NotSupportedError`; :func:`switchtwin.simulate.simulate` then says
+so, or uses the reference path when asked to fall back.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from switchtwin.actuation.contact import PaperLaw, PinInSlot
+from switchtwin.control.cascade import CascadedPI
+from switchtwin.errors import InputError, SwitchtwinError, require_int_range, require_positive
+from switchtwin.fast import kernel
+from switchtwin.solve import ScheduledEvent, Segment, Trajectory
+from switchtwin.system import DriveMode, SwitchSystem
+
+
+class NotSupportedError(SwitchtwinError):
+    """The fast path cannot run this system (the reason says what to use instead)."""
+
+
+@dataclass(frozen=True)
+class FastSettings:
+    """Error control of the fast path: relative tolerance, a scale on the system's
+    absolute tolerances (:meth:`SwitchSystem.absolute_tolerance`), the largest
+    step [s], the first step of each segment [s], how many accepted steps W (the
+    local Jacobians) is kept for, and the most steps one segment may try (a guard
+    against dynamics that switch faster than they can be resolved)."""
+
+    rtol: float = 1e-4
+    atol_scale: float = 10.0
+    max_step: float = 0.02
+    initial_step: float = 1e-5
+    jacobian_every: int = 1
+    max_steps: int = 1_000_000
+
+    def __post_init__(self) -> None:
+        require_positive("solver.fast_rtol", self.rtol)
+        require_positive("solver.fast_atol_scale", self.atol_scale)
+        require_positive("solver.fast_max_step", self.max_step, "s")
+        require_positive("solver.fast_initial_step", self.initial_step, "s")
+        require_int_range("solver.fast_jacobian_every", self.jacobian_every, 1, 1000)
+        require_int_range("solver.fast_max_steps", self.max_steps, 1, 10**9)
+
+
+class FastPath:
+    """A switch packed for the compiled kernel."""
+
+    def __init__(self, system: SwitchSystem) -> None:
+        reason = unsupported_reason(system)
+        if reason:
+            raise NotSupportedError(f"the fast path cannot run this system: {reason}")
+        self.system = system
+        rail, lay = system.rail, system.layout
+        self.omega2 = np.ascontiguousarray(rail.omega**2)
+        self.damping = np.ascontiguousarray(2.0 * rail.damping_ratio * rail.omega)
+        self.gravity = np.ascontiguousarray(rail.gravity_load, dtype=float)
+        self.shapes = np.ascontiguousarray(np.vstack([rail.lateral_shapes,
+                                                      rail.vertical_shapes]))
+        p = system.drives
+        columns = [p.resistance, p.inductance, p.torque_constant, p.back_emf_constant,
+                   p.rotor_inertia, p.rotor_damping, p.gear_ratio, p.gearhead_stiffness,
+                   p.cam_inertia, p.cam_damping, p.gearhead_coulomb_torque, p.brake_torque,
+                   p.friction_speed, p.supply_voltage, system.cam_radius]
+        self.drive = np.ascontiguousarray(np.column_stack(columns), dtype=float)
+        assert self.drive.shape == (lay.n_drives, kernel.N_DRIVE_PARAMETERS)
+        design = system.design
+        contact = np.zeros(kernel.N_CONTACT_PARAMETERS)
+        law = design.contact
+        contact[[kernel.KV_, kernel.CV_, kernel.KL_, kernel.CL_]] = (
+            law.stiffness_vertical, law.damping_vertical, law.stiffness_lateral,
+            law.damping_lateral)
+        if isinstance(law, PinInSlot):
+            contact[kernel.LAW_] = 0.0
+            contact[[kernel.DEPTH_, kernel.SLOT_, kernel.WIDTH_, kernel.EDGE_,
+                     kernel.SMOOTH_]] = (law.engagement_depth, law.slot_half_width,
+                                         law.hopper_width, law.edge_fade, law.smoothing)
+        else:
+            contact[kernel.LAW_] = 1.0
+        contact[kernel.CLEAR_] = system.cam_clearance
+        contact[[kernel.DECK_K_, kernel.DECK_C_, kernel.DECK_S_]] = (
+            design.deck.stiffness, design.deck.damping, design.deck.smoothing)
+        contact[[kernel.HOP_K_, kernel.HOP_C_]] = design.hopper.stiffness, design.hopper.damping
+        self.contact = contact
+        cascade: CascadedPI = system.controller
+        g = cascade.gains
+        control = np.zeros(kernel.N_CONTROL_PARAMETERS)
+        control[:] = (g.position_kp, g.position_ki, g.speed_kp, g.speed_ki, g.current_kp,
+                      g.current_ki, g.speed_limit, g.current_limit,
+                      g.gear_ratio if g.feedforward else 0.0, cascade.supply_voltage,
+                      cascade.command.duration, cascade.command.initial)
+        self.control = control
+        self.steps = np.array(cascade.command.steps, dtype=float).reshape(-1, 2)
+
+    # -- packing ------------------------------------------------------------------
+    def pack_mode(self, mode: DriveMode) -> tuple[NDArray, NDArray]:
+        """(mode array (n_drives, 4), drifts array (n, 5)) for the kernel."""
+        packed = np.column_stack([mode.powered.astype(float), mode.brake_engaged.astype(float),
+                                  mode.jammed.astype(float), mode.frozen_angle.astype(float)])
+        codes = {"resistance": 0.0, "torque_constant": 1.0}
+        drifts = np.array([[d.drive, codes[d.parameter], d.start, d.factor, d.duration]
+                           for d in mode.drifts], dtype=float).reshape(-1, 5)
+        return np.ascontiguousarray(packed), drifts
+
+    def rhs(self, t: float, x: NDArray, mode: DriveMode) -> NDArray:
+        """The compiled dx/dt (for checks against :meth:`SwitchSystem.rhs`)."""
+        out = np.empty_like(x, dtype=float)
+        packed, drifts = self.pack_mode(mode)
+        nb = self.system.layout.n_bearers
+        work = np.zeros((12, max(12, 16 * nb)))
+        kernel.rhs(float(t), np.ascontiguousarray(x, dtype=float), out, self.omega2,
+                   self.damping, self.gravity, self.shapes, self.drive, self.contact,
+                   self.control, self.steps, packed, drifts, work, np.zeros((2, 2 * nb)),
+                   np.zeros(2 * nb))
+        return out
+
+    # -- integration --------------------------------------------------------------
+    def integrate(self, initial_state: NDArray, initial_mode: DriveMode, duration: float,
+                  output_step: float, events: Sequence[ScheduledEvent] = (),
+                  settings: FastSettings | None = None) -> Trajectory:
+        """Integrate like :func:`switchtwin.solve.integrate`, on the compiled kernel."""
+        settings = settings or FastSettings()
+        duration = require_positive("solver.duration", duration, "s")
+        output_step = require_positive("solver.output_step", output_step, "s")
+        if output_step > duration:
+            raise InputError("solver.output_step", output_step, f"<= the duration {duration} s")
+        for event in events:
+            if not 0.0 <= event.time <= duration:
+                raise InputError(f"event '{event.label}'.time", event.time,
+                                 f"within the run, [0, {duration}] s")
+        ordered = sorted(events, key=lambda e: e.time)
+        grid = np.arange(0.0, duration + 0.5 * output_step, output_step)
+        grid[-1] = min(grid[-1], duration)
+        atol = self.system.absolute_tolerance(settings.atol_scale)
+        x = np.array(initial_state, dtype=float)
+        mode = initial_mode
+        stats = np.zeros(5)
+        times: list[NDArray] = []
+        states: list[NDArray] = []
+        segment_index: list[NDArray] = []
+        segments: list[Segment] = []
+        boundaries = sorted({e.time for e in ordered} | {duration})
+        pending = list(ordered)
+        start, label, step = 0.0, "start", settings.initial_step
+        clock = time.perf_counter()
+        while True:
+            while pending and pending[0].time <= start:
+                event = pending.pop(0)
+                mode, x = event.apply(mode, x)
+                label = event.label
+                if times and times[-1][-1] == start:
+                    times.append(np.array([start])), states.append(x[None, :].copy())
+                    segment_index.append(np.array([len(segments)]))
+            end = next((b for b in boundaries if b > start), None)
+            if end is None:
+                break
+            local = grid[(grid > start) & (grid < end)]
+            out = np.empty((local.size, x.size))
+            packed, drifts = self.pack_mode(mode)
+            first = x.copy()
+            count, step = kernel.integrate_segment(
+                start, end, x, settings.initial_step, local, out, 0, settings.rtol, atol,
+                settings.max_step, settings.jacobian_every, settings.max_steps, self.omega2,
+                self.damping, self.gravity, self.shapes, self.drive, self.contact,
+                self.control, self.steps, packed, drifts, stats)
+            if count == -2:
+                raise SwitchtwinError(
+                    f"the fast path tried {settings.max_steps} steps in [{start:g}, {end:g}] s "
+                    f"and stopped at t = {step:.6g} s: the dynamics switch faster than they "
+                    f"can be resolved")
+            if count < 0 or not np.all(np.isfinite(x)):
+                raise SwitchtwinError(f"the fast path failed in [{start:g}, {end:g}] s "
+                                      f"(step size fell below 1e-12 s)")
+            block_t = np.concatenate([[start], local, [end]])
+            block_x = np.vstack([first[None, :], out, x[None, :]])
+            skip = 0 if not times else 1
+            times.append(block_t[skip:]), states.append(block_x[skip:])
+            segment_index.append(np.full(block_t.size - skip, len(segments)))
+            segments.append(Segment(start, end, mode, label))
+            start = end
+            if end >= duration:
+                break
+        statistics = {"steps": float(stats[kernel.STEPS_]),
+                      "rejected": float(stats[kernel.REJECTED_]),
+                      "nfev": float(stats[kernel.RHS_]),
+                      "njev": float(stats[kernel.JACOBIANS_]), "worst": float(stats[kernel.WORST_]),
+                      "wall_s": time.perf_counter() - clock}
+        return Trajectory(np.concatenate(times), np.vstack(states),
+                          np.concatenate(segment_index), segments, statistics)
+
+
+def unsupported_reason(system: SwitchSystem) -> str | None:
+    """Why the fast path cannot run ``system`` (None: it can)."""
+    controller = system.controller
+    if not isinstance(controller, CascadedPI):
+        return (f"its controller is a {type(controller).__name__}; the fast path runs the "
+                f"continuous cascade (sampled controllers and open-loop profiles use the "
+                f"reference path)")
+    if controller.opened is not None:
+        return "a position loop is opened for a loop measurement (use the reference path)"
+    if not isinstance(system.design.contact, PinInSlot | PaperLaw):
+        return f"its contact law {system.design.contact.name!r} has no compiled form"
+    if controller.n_drives != system.layout.n_drives:
+        return "the controller's drive count differs from the switch's"
+    return None
+
+
+def compile_kernels() -> float:
+    """Compile (or load from the cache) every kernel on a tiny problem; seconds taken."""
+    clock = time.perf_counter()
+    nm, nb = 2, 1
+    nd = 2 * nb
+    n = 4 * nm + 8 * nd
+    drive = np.ones((nd, kernel.N_DRIVE_PARAMETERS))
+    contact = np.ones(kernel.N_CONTACT_PARAMETERS)
+    control = np.ones(kernel.N_CONTROL_PARAMETERS)
+    mode = np.ones((nd, 4))
+    mode[:, kernel.FROZEN_] = math.nan
+    kernel.integrate_segment(0.0, 1e-3, np.zeros(n), 1e-4, np.zeros(0), np.zeros((0, n)), 0,
+                             1e-3, np.ones(n), 1e-3, 1, 1000, np.ones(nm), np.ones(nm),
+                             np.zeros(nm), np.ones((2 * nb, nm)), drive, contact, control,
+                             np.zeros((1, 2)), mode, np.zeros((0, 5)), np.zeros(5))
+    return time.perf_counter() - clock
