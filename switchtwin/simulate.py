@@ -117,8 +117,7 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
     current = sensors.current.copy()
     for index, segment in enumerate(trajectory.segments):
         rows = trajectory.segment == index
-        for row in np.nonzero(rows)[0]:
-            voltage[row] = system.applied_voltage(trajectory.time[row], x[row], segment.mode)
+        voltage[rows] = system.applied_voltages(trajectory.time[rows], x[rows], segment.mode)
         friction[rows] = system.friction_torque(x[rows], segment.mode)
         current[rows] = np.where(segment.mode.powered, current[rows], 0.0)
     per_drive = {

@@ -321,6 +321,14 @@ class SwitchSystem:
         limit = self.drives.supply_voltage
         return np.where(mode.powered, np.clip(demand, -limit, limit), 0.0)
 
+    def applied_voltages(self, times: NDArray, x: NDArray, mode: DriveMode) -> NDArray:
+        """:meth:`applied_voltage` at each of ``times`` (n,) for states ``x`` (n, N) [V]:
+        one vectorised call where the controller allows it."""
+        if getattr(self.controller, "time_vectorised", False):
+            return self.applied_voltage(np.asarray(times, dtype=float)[:, None], x, mode)
+        return np.array([self.applied_voltage(float(t), row, mode) for t, row in zip(
+            times, x, strict=True)]).reshape(len(times), self.layout.n_drives)
+
     def rhs(self, t: float, x: NDArray, mode: DriveMode) -> NDArray:
         """dx/dt of the whole switch; ``x`` may carry leading batch axes."""
         lay, rail = self.layout, self.rail

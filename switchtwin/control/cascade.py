@@ -104,6 +104,11 @@ class CascadedPI:
     def __post_init__(self) -> None:
         object.__setattr__(self, "n_states", 3 * self.n_drives)
 
+    @property
+    def time_vectorised(self) -> bool:
+        """Whether :meth:`voltage` takes an array of times (n, 1) with states (n, ...)."""
+        return self.opened is None
+
     def split(self, state: NDArray) -> tuple[NDArray, NDArray, NDArray]:
         n = self.n_drives
         return state[..., :n], state[..., n:2 * n], state[..., 2 * n:]
@@ -111,7 +116,7 @@ class CascadedPI:
     def signals(self, t: float, state: NDArray, sensors: Sensors) -> LoopSignals:
         g = self.gains
         position, speed, current = self.split(state)
-        command = np.full(np.shape(sensors.cam_angle), self.command(t))
+        command = np.broadcast_to(self.command(t), np.shape(sensors.cam_angle))
         feedforward = g.gear_ratio * self.command.rate(t) if g.feedforward else 0.0
         speed_reference, position_rate = _pi(command - sensors.cam_angle, position,
                                              g.position_kp, g.position_ki, g.speed_limit,

@@ -47,22 +47,28 @@ class SigmoidCommand:
                                  f"({previous + self.duration:g} s)")
             previous = moment
 
-    def __call__(self, t: float) -> float:
-        angle, level = self.initial, self.initial
+    def __call__(self, t: ArrayLike) -> float | NDArray:
+        """The command at ``t`` [s] (a float, or an array for an array of times) [rad]."""
+        scalar = np.ndim(t) == 0
+        t = np.asarray(t, dtype=float)
+        angle, level = np.full(t.shape, self.initial), self.initial
         for moment, target in self.steps:
-            angle = angle + (target - level) * float(smootherstep((t - moment) / self.duration))
+            angle = angle + (target - level) * smootherstep((t - moment) / self.duration)
             level = target
-        return angle
+        return float(angle) if scalar else angle
 
-    def rate(self, t: float) -> float:
+    def rate(self, t: ArrayLike) -> float | NDArray:
         """d(command)/dt [rad/s]: S'(s) = 30 s^2 (1 - s)^2 per step, over the duration."""
-        total, level = 0.0, self.initial
+        scalar = np.ndim(t) == 0
+        t = np.asarray(t, dtype=float)
+        total, level = np.zeros(t.shape), self.initial
         for moment, target in self.steps:
             s = (t - moment) / self.duration
-            if 0.0 < s < 1.0:
-                total += (target - level) * 30.0 * s * s * (1.0 - s) ** 2 / self.duration
+            inside = (s > 0.0) & (s < 1.0)
+            total = total + np.where(inside, (target - level) * 30.0 * s * s * (1.0 - s) ** 2
+                                     / self.duration, 0.0)
             level = target
-        return total
+        return float(total) if scalar else total
 
     def target_at(self, t: float) -> float:
         """The commanded final angle of the step under way at ``t`` [rad]."""

@@ -44,8 +44,8 @@ class FastSettings:
     local Jacobians) is kept for, and the most steps one segment may try (a guard
     against dynamics that switch faster than they can be resolved)."""
 
-    rtol: float = 1e-4
-    atol_scale: float = 10.0
+    rtol: float = 1e-3
+    atol_scale: float = 50.0
     max_step: float = 0.02
     initial_step: float = 1e-5
     jacobian_every: int = 1
