@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from switchtwin.actuation.contact import PaperLaw, PinInSlot
+from switchtwin.actuation.drive import CAM_ANGLE, MOTOR_ANGLE
 from switchtwin.control.cascade import CascadedPI
 from switchtwin.errors import InputError, SwitchtwinError, require_int_range, require_positive
 from switchtwin.fast import kernel
@@ -131,6 +132,16 @@ class FastPath:
                    np.zeros(2 * nb))
         return out
 
+    def relative_tolerance(self, rtol: float) -> NDArray:
+        """Per-state relative tolerances: ``rtol``, except 0 on the motor and cam angles,
+        whose error must be absolute (an angle's size says nothing of its accuracy)."""
+        lay = self.system.layout
+        tolerance = np.full(lay.size, rtol)
+        block = tolerance[lay.drives].reshape(lay.n_drives, 5)
+        block[:, [MOTOR_ANGLE, CAM_ANGLE]] = 0.0
+        tolerance[lay.drives] = block.ravel()
+        return tolerance
+
     # -- integration --------------------------------------------------------------
     def integrate(self, initial_state: NDArray, initial_mode: DriveMode, duration: float,
                   output_step: float, events: Sequence[ScheduledEvent] = (),
@@ -149,6 +160,7 @@ class FastPath:
         grid = np.arange(0.0, duration + 0.5 * output_step, output_step)
         grid[-1] = min(grid[-1], duration)
         atol = self.system.absolute_tolerance(settings.atol_scale)
+        rtol = self.relative_tolerance(settings.rtol)
         x = np.array(initial_state, dtype=float)
         mode = initial_mode
         stats = np.zeros(5)
@@ -176,7 +188,7 @@ class FastPath:
             packed, drifts = self.pack_mode(mode)
             first = x.copy()
             count, step = kernel.integrate_segment(
-                start, end, x, settings.initial_step, local, out, 0, settings.rtol, atol,
+                start, end, x, settings.initial_step, local, out, 0, rtol, atol,
                 settings.max_step, settings.jacobian_every, settings.max_steps, self.omega2,
                 self.damping, self.gravity, self.shapes, self.drive, self.contact,
                 self.control, self.steps, packed, drifts, stats)
@@ -234,7 +246,7 @@ def compile_kernels() -> float:
     mode = np.ones((nd, 4))
     mode[:, kernel.FROZEN_] = math.nan
     kernel.integrate_segment(0.0, 1e-3, np.zeros(n), 1e-4, np.zeros(0), np.zeros((0, n)), 0,
-                             1e-3, np.ones(n), 1e-3, 1, 1000, np.ones(nm), np.ones(nm),
+                             np.full(n, 1e-3), np.ones(n), 1e-3, 1, 1000, np.ones(nm), np.ones(nm),
                              np.zeros(nm), np.ones((2 * nb, nm)), drive, contact, control,
                              np.zeros((1, 2)), mode, np.zeros((0, 5)), np.zeros(5))
     return time.perf_counter() - clock

@@ -908,7 +908,7 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
         error = 0.0
         worst = 0
         for i in range(n):
-            scale = atol[i] + rtol * max(abs(y[i]), abs(y_new[i]))
+            scale = atol[i] + rtol[i] * max(abs(y[i]), abs(y_new[i]))
             e = abs(k2[i]) / scale
             if e > error:
                 error = e

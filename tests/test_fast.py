@@ -1,0 +1,244 @@
+"""The fast path against the reference: same equations, same answers.
+
+Truths used:
+- the compiled right-hand side against :meth:`SwitchSystem.rhs` (NumPy) to round-off,
+  in every discrete mode (unpowered, brake, jam, frozen sensor, drift);
+- the analytic local Jacobians against forward differences of the same kernels;
+- the structured W (modes, drives, port forces) against the reference's full
+  finite-difference Jacobian, by reconstructing W from the structured solve;
+- whole runs against the reference solver (Radau, rtol 1e-5, itself converged to
+  ~3e-5 deg: benchmarks) at the speed issue's tolerances: 0.01 deg in cam angle,
+  0.05 A in current, 5 ms in settling time.  Runs are short (one forward throw,
+  2.8 s), so the suite stays fast.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from switchtwin.casestudy import report_scenario
+from switchtwin.control.cascade import SampledCascade
+from switchtwin.design import load_design
+from switchtwin.errors import InputError
+from switchtwin.fast import FastPath, FastSettings, NotSupportedError, compile_kernels, kernel
+from switchtwin.faults import CamJam, ParameterDrift, PowerLoss, SensorFreeze
+from switchtwin.scenarios import build_controller, load_scenario, run_scenario
+from switchtwin.simulate import SolverSettings, fast_path, simulate
+from switchtwin.system import Drift, SwitchSystem
+
+DESIGN = load_design()
+REFERENCE = SolverSettings(path="reference", rtol=1e-5, output_step=1e-3)
+FAST = SolverSettings(path="fast", output_step=1e-3)
+#: The speed issue's acceptance tolerances.
+CAM_ANGLE_DEG, CURRENT_A, SETTLING_S = 0.01, 0.05, 5e-3
+
+
+def forward(duration: float = 2.8, **changes):
+    normal = load_scenario("normal")
+    return dataclasses.replace(normal, duration=duration, commands=normal.commands[:1],
+                               **changes)
+
+
+@pytest.fixture(scope="module")
+def system() -> SwitchSystem:
+    return SwitchSystem(DESIGN, build_controller(DESIGN, forward()))
+
+
+@pytest.fixture(scope="module")
+def states(system):
+    """States along a reference throw, 1 to 2.6 s (pick-up, hop, drop)."""
+    result = run_scenario(DESIGN, forward(), REFERENCE)
+    times = np.array([0.5, 1.11, 1.3, 1.62, 1.8, 2.2, 2.45])
+    # Rebuild the raw states from the labelled result: re-run the reference integrator.
+    from switchtwin.solve import integrate
+    trajectory = integrate(system, system.equilibrium(), system.initial_mode(), 2.6, 1e-3,
+                           rtol=1e-6, jacobian=system.jacobian)
+    rows = [int(np.argmin(np.abs(trajectory.time - t))) for t in times]
+    return result, times, trajectory.states[rows]
+
+
+def modes(system):
+    """The discrete modes the kernel must reproduce."""
+    base = system.initial_mode()
+    yield base
+    powered = base.powered.copy()
+    powered[[0, 3]] = False
+    brake = ~powered
+    yield dataclasses.replace(base, powered=powered, brake_engaged=brake)
+    jammed = base.jammed.copy()
+    jammed[2] = True
+    frozen = base.frozen_angle.copy()
+    frozen[4] = 0.3
+    yield dataclasses.replace(base, jammed=jammed, frozen_angle=frozen,
+                              drifts=(Drift(1, "resistance", 1.0, 1.5, 0.5),
+                                      Drift(1, "torque_constant", 1.2, 0.8, 0.0)))
+
+
+def test_compiled_rhs_equals_the_reference_rhs(system, states) -> None:
+    _, times, xs = states
+    fast = FastPath(system)
+    for mode in modes(system):
+        for t, x in zip(times, xs, strict=True):
+            reference = system.rhs(float(t), x, mode)
+            compiled = fast.rhs(float(t), x, mode)
+            # Round-off of sums of kN forces: relative to the largest rate, and absolute
+            # at rest (where the rates themselves are round-off).
+            scale = np.abs(reference).max()
+            assert np.abs(compiled - reference).max() <= 1e-9 * scale + 1e-8
+
+
+def test_analytic_jacobians_match_differences(system, states) -> None:
+    _, times, xs = states
+    fast = FastPath(system)
+    nb, nd = system.layout.n_bearers, system.layout.n_drives
+    for mode in modes(system):
+        packed, drifts = fast.pack_mode(mode)
+        for t, x in zip(times, xs, strict=True):
+            work = np.zeros((12, 16 * nb))
+            analytic = np.zeros((nb, 6, 12)), np.zeros((nd, 8, 9))
+            differences = np.zeros((nb, 6, 12)), np.zeros((nd, 8, 9))
+            kernel.jacobian(float(t), x, fast.shapes, fast.drive, fast.contact, fast.control,
+                            fast.steps, packed, drifts, work, *analytic, np.zeros((4, 8)),
+                            np.zeros((2, 4)))
+            kernel.jacobian_differences(float(t), x, fast.shapes, fast.drive, fast.contact,
+                                        fast.control, fast.steps, packed, drifts, work,
+                                        *differences)
+            for exact, approximate in zip(analytic, differences, strict=True):
+                # Forward differences are good to ~1e-7 of each row's largest entry.
+                row_scale = np.abs(approximate).max(axis=-1, keepdims=True) + 1e-300
+                assert np.all(np.abs(exact - approximate) <= 1e-5 * row_scale)
+
+
+def test_structured_w_is_the_full_jacobian(system, states) -> None:
+    """(I - mu W)^-1 from the structured solve, inverted, is the reference's Jacobian."""
+    _, times, xs = states
+    fast = FastPath(system)
+    mode = system.initial_mode()
+    packed, drifts = fast.pack_mode(mode)
+    nb, nd, n = system.layout.n_bearers, system.layout.n_drives, system.n_states
+    nm = system.rail.n_modes
+    mu = 1e-3
+    for t, x in zip(times[1:5], xs[1:5], strict=True):
+        bearer_jac, drive_jac = np.zeros((nb, 6, 12)), np.zeros((nd, 8, 9))
+        kernel.jacobian(float(t), x, fast.shapes, fast.drive, fast.contact, fast.control,
+                        fast.steps, packed, drifts, np.zeros((12, 16 * nb)), bearer_jac,
+                        drive_jac, np.zeros((4, 8)), np.zeros((2, 4)))
+        factors = (np.zeros(nm), np.zeros((2 * nb, 2 * nb)), np.zeros((nd, 8, 8)),
+                   np.zeros((nd, 8), dtype=np.int64), np.zeros((nd, 8)), np.zeros((nb, 4, 4)),
+                   np.zeros((nb, 4, 4)), np.zeros((4 * nb, 4 * nb)),
+                   np.zeros(4 * nb, dtype=np.int64))
+        kernel.factor(mu, fast.omega2, fast.damping, fast.shapes, bearer_jac, drive_jac,
+                      *factors)
+        inverse = np.empty((n, n))
+        for column in range(n):
+            unit, z = np.zeros(n), np.zeros(n)
+            unit[column] = 1.0
+            kernel.solve(mu, unit, z, fast.omega2, fast.shapes, *factors, bearer_jac,
+                         np.zeros((4, 8 * nd)))
+            inverse[:, column] = z
+        structured = (np.eye(n) - np.linalg.inv(inverse)) / mu
+        full = system.jacobian(float(t), x, mode)
+        # The reference Jacobian is a forward difference (~1e-6 relative).
+        assert np.abs(structured - full).max() <= 1e-4 * np.abs(full).max()
+
+
+def _compare(scenario, dragged: tuple[str, ...] = (), runaway: tuple[str, ...] = ()) -> None:
+    """Fast against reference on ``scenario`` at the acceptance tolerances.
+
+    ``dragged``: unpowered drives the rails drag along; their open-circuit rotors ring
+    (zeta ~ 7e-4 at 350 rad/s) and their cam angles are held to 0.02 deg.
+    ``runaway``: drives that run away (a frozen sensor), held to 0.1 % of their travel
+    and 0.2 % of their peak current (the reference itself moves by 0.009 deg and 0.06 A
+    between rtol 1e-5 and 1e-7 there).
+    """
+    fast = run_scenario(DESIGN, scenario, FAST)
+    reference = run_scenario(DESIGN, scenario, REFERENCE)
+    assert fast.result.dataset.attrs["solver_path"] == "fast"
+    assert reference.result.dataset.attrs["solver_path"] == "reference"
+    np.testing.assert_array_equal(fast.result.time, reference.result.time)
+    for drive in fast.result.drives:
+        angle_limit = np.deg2rad(2 * CAM_ANGLE_DEG if drive in dragged else CAM_ANGLE_DEG)
+        current_limit = CURRENT_A
+        reference_angle = reference.result.signal("cam_angle", drive=drive)
+        reference_current = reference.result.signal("current", drive=drive)
+        if drive in runaway:
+            angle_limit = 1e-3 * np.ptp(reference_angle)
+            current_limit = 2e-3 * np.abs(reference_current).max()
+        angle_error = np.abs(fast.result.signal("cam_angle", drive=drive) - reference_angle)
+        current_error = np.abs(fast.result.signal("current", drive=drive) - reference_current)
+        assert angle_error.max() <= angle_limit, (drive, np.rad2deg(angle_error.max()))
+        assert current_error.max() <= current_limit, (drive, current_error.max())
+    fast_report, reference_report = report_scenario(fast), report_scenario(reference)
+    for drive, step in reference_report.metrics.step.items():
+        ours = fast_report.metrics.step[drive].settling_time
+        if np.isfinite(step.settling_time):
+            assert abs(ours - step.settling_time) <= SETTLING_S, drive
+        else:
+            assert not np.isfinite(ours), drive
+    for drive, peak in reference_report.metrics.peak_current.items():
+        if drive not in runaway:
+            assert abs(fast_report.metrics.peak_current[drive] - peak) <= CURRENT_A, drive
+    for bearer, throw in reference_report.metrics.throw.items():
+        assert abs(fast_report.metrics.throw[bearer] - throw) <= 2e-5, bearer   # 0.02 mm
+    assert fast_report.throw_completed == reference_report.throw_completed
+
+
+def test_fast_path_matches_the_reference_on_a_throw() -> None:
+    _compare(forward())
+
+
+@pytest.mark.parametrize(("fault", "dragged", "runaway"), [
+    (PowerLoss(("B1M1",), 1.8), ("B1M1",), ()),
+    (PowerLoss(("B2M1", "B2M2"), 1.4), ("B2M1", "B2M2"), ()),
+    (CamJam("B3M2", 1.5), (), ()),
+    (SensorFreeze("B2M1", 1.7), (), ("B2M1",)),
+    (ParameterDrift("B1M2", "resistance", 1.2, 1.6, 0.4), (), ()),
+], ids=lambda value: value.describe() if hasattr(value, "describe") else None)
+def test_fast_path_matches_the_reference_with_faults(fault, dragged, runaway) -> None:
+    _compare(forward(faults=(fault,)), dragged, runaway)
+
+
+def test_unsupported_systems_fall_back_to_the_reference_and_say_why() -> None:
+    cascade = build_controller(DESIGN, forward(1.2))
+    sampled = SampledCascade(cascade, 1e-3)
+    system = SwitchSystem(DESIGN, sampled)
+    with pytest.raises(NotSupportedError, match="SampledCascade"):
+        FastPath(system)
+    result = simulate(DESIGN, sampled, 1.2, settings=FAST, system=system)
+    assert result.dataset.attrs["solver_path"] == "reference"
+    assert "SampledCascade" in result.dataset.attrs["solver_fallback"]
+
+
+def test_the_packed_fast_path_belongs_to_its_controller(system) -> None:
+    packed = fast_path(system)
+    assert fast_path(system) is packed
+    other = system.with_controller(build_controller(DESIGN, forward(), "C1"))
+    assert fast_path(other) is not packed
+    assert fast_path(other).control[kernel.KPP_] == DESIGN.controller("C1").gains.position_kp
+
+
+@pytest.mark.parametrize(("changes", "field"), [
+    ({"rtol": 0.0}, "solver.fast_rtol"), ({"max_step": -1.0}, "solver.fast_max_step"),
+    ({"jacobian_every": 0}, "solver.fast_jacobian_every"),
+    ({"max_steps": 1.5}, "solver.fast_max_steps")])
+def test_fast_settings_are_checked(changes, field) -> None:
+    with pytest.raises(InputError, match=field):
+        FastSettings(**changes)
+
+
+def test_solver_path_is_checked() -> None:
+    with pytest.raises(InputError, match="solver.path"):
+        SolverSettings(path="warp")
+
+
+def test_the_step_budget_stops_a_run_with_a_clear_error(system) -> None:
+    with pytest.raises(Exception, match="tried 50 steps"):
+        FastPath(system).integrate(system.equilibrium(), system.initial_mode(), 2.0, 1e-2,
+                                   settings=FastSettings(max_steps=50))
+
+
+def test_kernels_compile_or_load_from_the_cache() -> None:
+    assert compile_kernels() > 0.0
