@@ -10,7 +10,9 @@ of (design, scenario) cases in worker processes and returns one summary row per 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import os
+import pickle
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -20,8 +22,15 @@ import numpy as np
 from switchtwin.casestudy import report_scenario
 from switchtwin.design import Design
 from switchtwin.faults import PowerLoss
-from switchtwin.scenarios import Scenario, load_scenario, run_scenario
+from switchtwin.scenarios import (
+    Scenario,
+    load_scenario,
+    run_scenario,
+    scenario_design,
+    scenario_system,
+)
 from switchtwin.simulate import SolverSettings
+from switchtwin.system import SwitchSystem
 
 
 @dataclass(frozen=True)
@@ -81,9 +90,28 @@ def fault_campaign(design: Design, fault_times: int = 100, perturbed: int = 100,
     return cases
 
 
+#: Switches built in this process, by design and scenario commands (a campaign has one
+#: or a few): built once, with their rest state, and reused by every run of them.
+_SYSTEMS: dict[bytes, SwitchSystem] = {}
+_MAX_SYSTEMS = 8
+
+
+def _system(case: Case) -> SwitchSystem:
+    design = scenario_design(case.design, case.scenario)
+    key = hashlib.sha256(pickle.dumps((design, case.scenario.commands,
+                                       case.scenario.controller))).digest()
+    system = _SYSTEMS.get(key)
+    if system is None:
+        if len(_SYSTEMS) >= _MAX_SYSTEMS:
+            _SYSTEMS.pop(next(iter(_SYSTEMS)))
+        system = _SYSTEMS[key] = scenario_system(case.design, case.scenario)
+    return system
+
+
 def summarise(case: Case, settings: SolverSettings) -> Summary:
     """Run one case and keep its summary."""
-    report = report_scenario(run_scenario(case.design, case.scenario, settings))
+    report = report_scenario(run_scenario(case.design, case.scenario, settings,
+                                          system=_system(case)))
     metrics = report.metrics
     drive = max(metrics.peak_current, key=metrics.peak_current.__getitem__)
     settling = max((s.settling_time for s in metrics.step.values()), default=float("nan"))

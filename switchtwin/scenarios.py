@@ -191,15 +191,31 @@ class ScenarioRun:
     result: Result
 
 
-def run_scenario(design: Design, scenario: Scenario, settings: SolverSettings | None = None,
-                 controller: str | None = None, profile_times: tuple[float, ...] = ()
-                 ) -> ScenarioRun:
-    """Run ``scenario`` on ``design`` from static equilibrium."""
-    if scenario.brake is not None:
-        design = replace(design, brake=scenario.brake)
+def scenario_design(design: Design, scenario: Scenario) -> Design:
+    """The design a scenario runs on (with the scenario's brake override)."""
+    return design if scenario.brake is None else replace(design, brake=scenario.brake)
+
+
+def scenario_system(design: Design, scenario: Scenario, controller: str | None = None
+                    ) -> SwitchSystem:
+    """The switch a scenario runs: its design with the scenario's controller."""
+    design = scenario_design(design, scenario)
     name = controller or scenario.controller or design.default_controller
-    law = build_controller(design, scenario, name)
-    system = SwitchSystem(design, law)
+    return SwitchSystem(design, build_controller(design, scenario, name))
+
+
+def run_scenario(design: Design, scenario: Scenario, settings: SolverSettings | None = None,
+                 controller: str | None = None, profile_times: tuple[float, ...] = (),
+                 system: SwitchSystem | None = None) -> ScenarioRun:
+    """Run ``scenario`` on ``design`` from static equilibrium.
+
+    ``system`` may pass the :func:`scenario_system` of an earlier run of the same
+    design, controller and commands (a batch does), so it is not rebuilt."""
+    design = scenario_design(design, scenario)
+    name = controller or scenario.controller or design.default_controller
+    if system is None:
+        system = SwitchSystem(design, build_controller(design, scenario, name))
+    law = system.controller
     times = profile_times or tuple(np.linspace(0.0, scenario.duration, 7))
     result = simulate(design, law, scenario.duration, faults=scenario.all_faults(design),
                       profile_times=times, settings=settings or SolverSettings(),

@@ -394,6 +394,9 @@ class SwitchSystem:
         each solve starting from the last: the equilibrium reached by a slow
         turn.
         """
+        rest = mode is None and np.all(np.asarray(cam_angles) == 0.0)
+        if rest and "_rest_state" in self.__dict__:        # the start of every run
+            return self.__dict__["_rest_state"].copy()
         lay = self.layout
         mode = mode or self.initial_mode()
         targets = np.broadcast_to(np.asarray(cam_angles, dtype=float), (lay.n_drives,))
@@ -410,6 +413,8 @@ class SwitchSystem:
         x[lay.drives] = states.ravel()
         holding_voltage = np.where(mode.powered, self.drives.resistance * states[:, CURRENT], 0.0)
         x[lay.controller] = self.controller.initial_state(self.sensors(x, mode), holding_voltage)
+        if rest:
+            self.__dict__["_rest_state"] = x.copy()
         return x
 
     def _static_solve(self, cam_angles: NDArray, start_ports: NDArray | None
@@ -484,6 +489,7 @@ class SwitchSystem:
         clone = object.__new__(SwitchSystem)
         clone.__dict__.update(self.__dict__)
         clone.__dict__.pop("_fast_path", None)        # packed for the old controller
+        clone.__dict__.pop("_rest_state", None)       # holds the old controller's states
         clone.controller = controller
         clone.layout = replace(self.layout, n_controller=controller.n_states)
         return clone

@@ -57,7 +57,7 @@ LINEAR_ALGEBRA_FASTMATH = {"reassoc", "contract", "arcp"}
 
 
 # -- components (scalar, the same equations as switchtwin.actuation) ---------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def smooth_ramp(p, eps):
     if p <= 0.0:
         return 0.0
@@ -66,20 +66,20 @@ def smooth_ramp(p, eps):
     return p - 0.5 * eps
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def smoothstep_down(value, start, end):
     s = (value - start) / (end - start)
     s = min(max(s, 0.0), 1.0)
     return 1.0 - s * s * (3.0 - 2.0 * s)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def unilateral(p, rate, k, c, eps):
     fade = min(max(p / eps, 0.0), 1.0)
     return max(k * smooth_ramp(p, eps) + c * rate * fade, 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def pin_force(offset, penetration, offset_rate, penetration_rate, cp):
     """Force of the pin on the hopper (lateral, vertical) [N]: contact.py's laws."""
     if cp[LAW_] == 0.0:
@@ -97,7 +97,7 @@ def pin_force(offset, penetration, offset_rate, penetration_rate, cp):
     return 0.0, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def bearer_forces(loc, radius1, radius2, cp, out):
     """Forces at one bearer from its local kinematics.
 
@@ -131,7 +131,7 @@ def bearer_forces(loc, radius1, radius2, cp, out):
 
 
 # -- analytic derivatives of the contact laws (W only; checked against differences) ----
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _ramp_slope(p, eps):
     if p <= 0.0:
         return 0.0
@@ -140,7 +140,7 @@ def _ramp_slope(p, eps):
     return 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _smoothstep_down_slope(value, start, end):
     s = (value - start) / (end - start)
     if s <= 0.0 or s >= 1.0:
@@ -148,7 +148,7 @@ def _smoothstep_down_slope(value, start, end):
     return -6.0 * s * (1.0 - s) / (end - start)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _unilateral_jac(p, rate, k, c, eps):
     """(force, d force / d p, d force / d rate) of :func:`unilateral`."""
     fade = min(max(p / eps, 0.0), 1.0)
@@ -159,7 +159,7 @@ def _unilateral_jac(p, rate, k, c, eps):
     return value, k * _ramp_slope(p, eps) + c * rate * fade_slope, c * fade
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def pin_force_jac(offset, penetration, offset_rate, penetration_rate, cp, jac):
     """:func:`pin_force` and its derivatives: jac[0, :] (lateral) and jac[1, :]
     (vertical) by (offset, penetration, offset rate, penetration rate)."""
@@ -196,7 +196,7 @@ def pin_force_jac(offset, penetration, offset_rate, penetration_rate, cp, jac):
     return 0.0, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def bearer_jacobian(loc, radius1, radius2, cp, out, jac, pin_jac):
     """:func:`bearer_forces` and its Jacobian jac (6, 12) by the 12 local inputs."""
     for i in range(6):
@@ -262,7 +262,7 @@ def bearer_jacobian(loc, radius1, radius2, cp, out, jac, pin_jac):
         jac[row, 8 + 2 * j] += fy * jz - fz * jy
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def command(t, steps, duration, initial):
     """Sigmoid-shaped cam-angle command [rad] and its rate [rad/s] (command.py)."""
     angle, level, rate = initial, initial, 0.0
@@ -278,7 +278,7 @@ def command(t, steps, duration, initial):
     return angle, rate
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def drift_multiplier(t, drifts, d, parameter):
     """Product of the drift multipliers on drive ``d``'s parameter (0: R, 1: K_T)."""
     factor = 1.0
@@ -291,14 +291,14 @@ def drift_multiplier(t, drifts, d, parameter):
     return factor
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _pi(error, integral, kp, ki, limit, feedforward):
     raw = feedforward + kp * error + ki * integral
     output = min(max(raw, -limit), limit)
     return output, error + (output - raw) / kp
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def drive_local(t, d, s, load_torque, drive, mode, ctl, reference, drifts, out):
     """d/dt of drive ``d``'s 8 local states s = [i, theta_M, omega_M, theta_C, omega_C,
     int e_theta, int e_omega, int e_i] under load torque T_L [N m]; returns the applied
@@ -344,12 +344,12 @@ def drive_local(t, d, s, load_torque, drive, mode, ctl, reference, drifts, out):
     return voltage
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _saturated(raw, limit):
     return raw > limit or raw < -limit
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def drive_jacobian(t, d, s, load_torque, drive, mode, ctl, reference, drifts, jac, grad):
     """d drive_local / d (s, T_L) analytically: jac (8, 9); grad is (4, 8) scratch.
 
@@ -427,7 +427,7 @@ def drive_jacobian(t, d, s, load_torque, drive, mode, ctl, reference, drifts, ja
         jac[4, 8] = -1.0 / p[JC_]
 
 
-@njit(cache=True, fastmath=LINEAR_ALGEBRA_FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=LINEAR_ALGEBRA_FASTMATH)
 def _ports(x, shapes, nm, rail, rates, out):
     """Port displacements (or rates) of ``rail``: shapes @ q."""
     offset = (2 * rail + (1 if rates else 0)) * nm
@@ -438,7 +438,7 @@ def _ports(x, shapes, nm, rail, rates, out):
         out[p] = total
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _bearer_inputs(b, nb, ua, ub, va, vb, x, drive_offset, loc):
     loc[0], loc[1] = ua[b], ua[nb + b]
     loc[2], loc[3] = ub[b], ub[nb + b]
@@ -450,7 +450,7 @@ def _bearer_inputs(b, nb, ua, ub, va, vb, x, drive_offset, loc):
         loc[9 + 2 * j] = x[base + 4]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _drive_inputs(x, d, nd, drive_offset, s):
     base = drive_offset + 5 * d
     for j in range(5):
@@ -461,7 +461,7 @@ def _drive_inputs(x, d, nd, drive_offset, s):
     s[7] = x[control + 2 * nd + d]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rhs(t, x, out, omega2, damping, gravity, shapes, drive, cp, ctl, steps, mode, drifts,
         work, forces, torques):
     """dx/dt of the whole switch into ``out``; ``forces`` (2, 2 nb) and ``torques`` (nd)
@@ -506,7 +506,7 @@ def rhs(t, x, out, omega2, damping, gravity, shapes, drive, cp, ctl, steps, mode
 
 
 # -- structured W and the solve of (I - mu W) z = b ----------------------------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def jacobian(t, x, shapes, drive, cp, ctl, steps, mode, drifts, work, bearer_jac, drive_jac,
              grad, pin_jac):
     """Local Jacobians, analytically.
@@ -540,7 +540,7 @@ def jacobian(t, x, shapes, drive, cp, ctl, steps, mode, drifts, work, bearer_jac
                 drive_jac[d, row, 4] += drive_jac[d, row, 8] * bearer_jac[b, 4 + j, 9 + 2 * j]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def jacobian_differences(t, x, shapes, drive, cp, ctl, steps, mode, drifts, work, bearer_jac,
                          drive_jac):
     """The same local Jacobians by forward differences (a check on :func:`jacobian`)."""
@@ -597,7 +597,7 @@ def jacobian_differences(t, x, shapes, drive, cp, ctl, steps, mode, drifts, work
                 drive_jac[d, row, 4] += drive_jac[d, row, 8] * bearer_jac[b, 4 + j, 9 + 2 * j]
 
 
-@njit(cache=True, fastmath=LINEAR_ALGEBRA_FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=LINEAR_ALGEBRA_FASTMATH)
 def lu_factor(a, pivots):
     """In-place LU with partial pivoting of the square matrix ``a``."""
     n = a.shape[0]
@@ -619,7 +619,7 @@ def lu_factor(a, pivots):
                     a[i, j] -= factor * a[k, j]
 
 
-@njit(cache=True, fastmath=LINEAR_ALGEBRA_FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=LINEAR_ALGEBRA_FASTMATH)
 def lu_solve(a, pivots, b):
     """Solve in place with the factors of :func:`lu_factor`."""
     n = a.shape[0]
@@ -639,14 +639,55 @@ def lu_solve(a, pivots, b):
         b[i] = total / a[i, i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=LINEAR_ALGEBRA_FASTMATH)
+def lu_factor_block(a, pivots, d):
+    """:func:`lu_factor` of the block ``a[d]`` (no array views in the hot loop)."""
+    n = a.shape[1]
+    for k in range(n):
+        best, row = abs(a[d, k, k]), k
+        for i in range(k + 1, n):
+            if abs(a[d, i, k]) > best:
+                best, row = abs(a[d, i, k]), i
+        pivots[d, k] = row
+        if row != k:
+            for j in range(n):
+                a[d, k, j], a[d, row, j] = a[d, row, j], a[d, k, j]
+        inverse = 1.0 / a[d, k, k]
+        for i in range(k + 1, n):
+            a[d, i, k] *= inverse
+            factor = a[d, i, k]
+            for j in range(k + 1, n):
+                a[d, i, j] -= factor * a[d, k, j]
+
+
+@njit(cache=True, error_model="numpy", fastmath=LINEAR_ALGEBRA_FASTMATH)
+def lu_solve_block(a, pivots, d, b, offset):
+    """:func:`lu_solve` with the block ``a[d]`` on ``b[offset: offset + n]``."""
+    n = a.shape[1]
+    for k in range(n):
+        row = pivots[d, k]
+        if row != k:
+            b[offset + k], b[offset + row] = b[offset + row], b[offset + k]
+    for i in range(n):
+        total = b[offset + i]
+        for j in range(i):
+            total -= a[d, i, j] * b[offset + j]
+        b[offset + i] = total
+    for i in range(n - 1, -1, -1):
+        total = b[offset + i]
+        for j in range(i + 1, n):
+            total -= a[d, i, j] * b[offset + j]
+        b[offset + i] = total / a[d, i, i]
+
+
+@njit(cache=True, error_model="numpy")
 def _global_port(b, nb, local):
     """Index of bearer-local port value (yA, zA, yB, zB) in the 4 nb port vector."""
     rail = local // 2
     return rail * 2 * nb + (local % 2) * nb + b
 
 
-@njit(cache=True, fastmath=LINEAR_ALGEBRA_FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=LINEAR_ALGEBRA_FASTMATH)
 def factor(mu, omega2, damping, shapes, bearer_jac, drive_jac, fac, flex, drive_lu,
            drive_piv, drive_w, port_m, port_n, port_a, port_piv):
     """Factor (I - mu W): modal gains ``fac``, one-step port flexibility ``flex``,
@@ -666,10 +707,10 @@ def factor(mu, omega2, damping, shapes, bearer_jac, drive_jac, fac, flex, drive_
         for i in range(8):
             for j in range(8):
                 drive_lu[d, i, j] = (1.0 if i == j else 0.0) - mu * drive_jac[d, i, j]
-        lu_factor(drive_lu[d], drive_piv[d])
+        lu_factor_block(drive_lu, drive_piv, d)
         for i in range(8):
             drive_w[d, i] = mu * drive_jac[d, i, 8]
-        lu_solve(drive_lu[d], drive_piv[d], drive_w[d])
+        lu_solve_block(drive_lu, drive_piv, d, drive_w[d], 0)
     # Port-force relation at each bearer: F = M U + N U' + c.
     for b in range(nb):
         for i in range(4):
@@ -703,7 +744,7 @@ def factor(mu, omega2, damping, shapes, bearer_jac, drive_jac, fac, flex, drive_
     lu_factor(port_a, port_piv)
 
 
-@njit(cache=True, fastmath=LINEAR_ALGEBRA_FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=LINEAR_ALGEBRA_FASTMATH)
 def solve(mu, rhs_vec, z, omega2, shapes, fac, flex, drive_lu, drive_piv, drive_w, port_m,
           port_n, port_a, port_piv, bearer_jac, work):
     """z = (I - mu W)^-1 rhs_vec with the factors of :func:`factor`."""
@@ -737,7 +778,7 @@ def solve(mu, rhs_vec, z, omega2, shapes, fac, flex, drive_lu, drive_piv, drive_
         y0[8 * d + 5] = rhs_vec[control + d]
         y0[8 * d + 6] = rhs_vec[control + nd + d]
         y0[8 * d + 7] = rhs_vec[control + 2 * nd + d]
-        lu_solve(drive_lu[d], drive_piv[d], y0[8 * d: 8 * d + 8])
+        lu_solve_block(drive_lu, drive_piv, d, y0, 8 * d)
     # Port forces: A F = M U0 + N U0' + c.
     for i in range(n_ports):
         port_f[i] = 0.0
@@ -787,7 +828,7 @@ def solve(mu, rhs_vec, z, omega2, shapes, fac, flex, drive_lu, drive_piv, drive_
             z[q0 + k] = rhs_vec[q0 + k] + mu * z[v0 + k]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def time_derivative(t, y, f0, f_t, shapes, drive, ctl, steps, mode, drifts, work, torques):
     """df/dt at fixed state by a forward difference: only the drives' controllers (the
     command) and drifts depend on t, at the load torques of the last :func:`rhs` call.
@@ -815,7 +856,7 @@ def time_derivative(t, y, f0, f_t, shapes, drive, ctl, steps, mode, drifts, work
 
 
 # -- the integrator -------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, max_step,
                       jacobian_every, max_steps, omega2, damping, gravity, shapes, drive, cp,
                       ctl, steps, mode, drifts, stats):
