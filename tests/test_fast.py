@@ -102,7 +102,7 @@ def test_analytic_jacobians_match_differences(system, states) -> None:
             differences = np.zeros((nb, 6, 12)), np.zeros((nd, 8, 9))
             kernel.jacobian(float(t), x, fast.shapes, fast.drive, fast.contact, fast.control,
                             fast.steps, packed, drifts, work, *analytic, np.zeros((4, 8)),
-                            np.zeros((2, 4)))
+                            np.zeros((2, 4)), False)
             kernel.jacobian_differences(float(t), x, fast.shapes, fast.drive, fast.contact,
                                         fast.control, fast.steps, packed, drifts, work,
                                         *differences)
@@ -125,19 +125,19 @@ def test_structured_w_is_the_full_jacobian(system, states) -> None:
         bearer_jac, drive_jac = np.zeros((nb, 6, 12)), np.zeros((nd, 8, 9))
         kernel.jacobian(float(t), x, fast.shapes, fast.drive, fast.contact, fast.control,
                         fast.steps, packed, drifts, np.zeros((12, 16 * nb)), bearer_jac,
-                        drive_jac, np.zeros((4, 8)), np.zeros((2, 4)))
+                        drive_jac, np.zeros((4, 8)), np.zeros((2, 4)), False)
         factors = (np.zeros(nm), np.zeros((2 * nb, 2 * nb)), np.zeros((nd, 8, 8)),
                    np.zeros((nd, 8), dtype=np.int64), np.zeros((nd, 8)), np.zeros((nb, 4, 4)),
                    np.zeros((nb, 4, 4)), np.zeros((4 * nb, 4 * nb)),
                    np.zeros(4 * nb, dtype=np.int64))
         kernel.factor(mu, fast.omega2, fast.damping, fast.shapes, bearer_jac, drive_jac,
-                      *factors)
+                      *factors, False)
         inverse = np.empty((n, n))
         for column in range(n):
             unit, z = np.zeros(n), np.zeros(n)
             unit[column] = 1.0
             kernel.solve(mu, unit, z, fast.omega2, fast.shapes, *factors, bearer_jac,
-                         np.zeros((4, 8 * nd)))
+                         np.zeros((4, 8 * nd)), False)
             inverse[:, column] = z
         structured = (np.eye(n) - np.linalg.inv(inverse)) / mu
         full = system.jacobian(float(t), x, mode)
@@ -199,6 +199,23 @@ def test_fast_path_matches_the_reference_on_a_throw() -> None:
 ], ids=lambda value: value.describe() if hasattr(value, "describe") else None)
 def test_fast_path_matches_the_reference_with_faults(fault, dragged, runaway) -> None:
     _compare(forward(faults=(fault,)), dragged, runaway)
+
+
+def test_the_symmetric_half_reproduces_the_whole_switch() -> None:
+    """Identical rails and drive pairs in a symmetric mode: the half-switch kernel gives
+    the whole switch's run; a single-motor fault breaks the symmetry from its time."""
+    whole = dataclasses.replace(FAST, fast=FastSettings(symmetry=False))
+    for scenario, symmetric in ((forward(), 1), (forward(faults=(PowerLoss(("B1M1",), 1.8),)),
+                                                  1)):
+        half = run_scenario(DESIGN, scenario, FAST).result
+        full = run_scenario(DESIGN, scenario, whole).result
+        assert half.dataset.attrs["solver_symmetric_segments"] == symmetric
+        assert full.dataset.attrs["solver_symmetric_segments"] == 0
+        for name, unit in (("cam_angle", 1e-7), ("current", 1e-6), ("lateral", 1e-9)):
+            difference = np.abs(half[name].to_numpy() - full[name].to_numpy()).max()
+            assert difference <= unit, (name, difference)
+    rails = half["lateral"].to_numpy()
+    assert np.array_equal(rails[:400, 0], rails[:400, 1])          # exactly mirrored
 
 
 def test_unsupported_systems_fall_back_to_the_reference_and_say_why() -> None:

@@ -42,8 +42,10 @@ class FastSettings:
     """Error control of the fast path: relative tolerance, a scale on the system's
     absolute tolerances (:meth:`SwitchSystem.absolute_tolerance`), the largest
     step [s], the first step of each segment [s], how many accepted steps W (the
-    local Jacobians) is kept for, and the most steps one segment may try (a guard
-    against dynamics that switch faster than they can be resolved)."""
+    local Jacobians) is kept for, the most steps one segment may try (a guard
+    against dynamics that switch faster than they can be resolved), and whether to
+    integrate a symmetric switch (identical rails and drive pairs, symmetric mode
+    and state) on its symmetric half."""
 
     rtol: float = 1e-3
     atol_scale: float = 50.0
@@ -51,6 +53,7 @@ class FastSettings:
     initial_step: float = 1e-5
     jacobian_every: int = 1
     max_steps: int = 1_000_000
+    symmetry: bool = True
 
     def __post_init__(self) -> None:
         require_positive("solver.fast_rtol", self.rtol)
@@ -129,8 +132,40 @@ class FastPath:
         kernel.rhs(float(t), np.ascontiguousarray(x, dtype=float), out, self.omega2,
                    self.damping, self.gravity, self.shapes, self.drive, self.contact,
                    self.control, self.steps, packed, drifts, work, np.zeros((2, 2 * nb)),
-                   np.zeros(2 * nb))
+                   np.zeros(2 * nb), False)
         return out
+
+    @property
+    def mirrored_design(self) -> bool:
+        """Whether each bearer's two drives (and so the rails' loads) are identical."""
+        return bool(np.array_equal(self.drive[0::2], self.drive[1::2]))
+
+    def symmetric(self, x: NDArray, packed: NDArray, drifts: NDArray,
+                  tolerance: float = 1e-9) -> bool:
+        """Whether the switch in state ``x`` and mode (``packed``, ``drifts``) is symmetric:
+        rail B moves as rail A and each M2 drive as its M1, to ``tolerance`` of each part's
+        size (the rest state is symmetric to round-off)."""
+        if not self.mirrored_design or drifts.size:
+            return False
+        if not np.array_equal(packed[0::2], packed[1::2], equal_nan=True):
+            return False
+        lay = self.system.layout
+        a, b = self._halves(x)
+        return all(np.abs(u - v).max() <= tolerance * max(np.abs(u).max(), 1e-30)
+                   for u, v in zip(a, b, strict=True)) and lay.n_drives % 2 == 0
+
+    def _halves(self, x: NDArray) -> tuple[list[NDArray], list[NDArray]]:
+        lay = self.system.layout
+        drives = x[lay.drives].reshape(lay.n_drives, 5)
+        control = x[lay.controller].reshape(3, lay.n_drives)
+        return ([x[:2 * lay.n_modes], drives[0::2], control[:, 0::2]],
+                [x[2 * lay.n_modes:4 * lay.n_modes], drives[1::2], control[:, 1::2]])
+
+    def symmetrise(self, x: NDArray) -> NDArray:
+        """``x`` with rail B set to rail A and each M2 drive to its M1, exactly."""
+        x = x.copy()
+        kernel.mirror(x, self.system.layout.n_modes, self.system.layout.n_drives)
+        return x
 
     def relative_tolerance(self, rtol: float) -> NDArray:
         """Per-state relative tolerances: ``rtol``, except 0 on the motor and cam angles,
@@ -171,6 +206,7 @@ class FastPath:
         boundaries = sorted({e.time for e in ordered} | {duration})
         pending = list(ordered)
         start, label, step = 0.0, "start", settings.initial_step
+        halves = 0
         clock = time.perf_counter()
         while True:
             while pending and pending[0].time <= start:
@@ -186,12 +222,16 @@ class FastPath:
             local = grid[(grid > start) & (grid < end)]
             out = np.empty((local.size, x.size))
             packed, drifts = self.pack_mode(mode)
+            half = settings.symmetry and self.symmetric(x, packed, drifts)
+            if half:
+                x = self.symmetrise(x)
+            halves += half
             first = x.copy()
             count, step = kernel.integrate_segment(
                 start, end, x, settings.initial_step, local, out, 0, rtol, atol,
                 settings.max_step, settings.jacobian_every, settings.max_steps, self.omega2,
                 self.damping, self.gravity, self.shapes, self.drive, self.contact,
-                self.control, self.steps, packed, drifts, stats)
+                self.control, self.steps, packed, drifts, stats, half)
             if count == -2:
                 raise SwitchtwinError(
                     f"the fast path tried {settings.max_steps} steps in [{start:g}, {end:g}] s "
@@ -213,6 +253,7 @@ class FastPath:
                       "rejected": float(stats[kernel.REJECTED_]),
                       "nfev": float(stats[kernel.RHS_]),
                       "njev": float(stats[kernel.JACOBIANS_]), "worst": float(stats[kernel.WORST_]),
+                      "symmetric_segments": float(halves), "segments": float(len(segments)),
                       "wall_s": time.perf_counter() - clock}
         return Trajectory(np.concatenate(times), np.vstack(states),
                           np.concatenate(segment_index), segments, statistics)
@@ -248,5 +289,5 @@ def compile_kernels() -> float:
     kernel.integrate_segment(0.0, 1e-3, np.zeros(n), 1e-4, np.zeros(0), np.zeros((0, n)), 0,
                              np.full(n, 1e-3), np.ones(n), 1e-3, 1, 1000, np.ones(nm), np.ones(nm),
                              np.zeros(nm), np.ones((2 * nb, nm)), drive, contact, control,
-                             np.zeros((1, 2)), mode, np.zeros((0, 5)), np.zeros(5))
+                             np.zeros((1, 2)), mode, np.zeros((0, 5)), np.zeros(5), True)
     return time.perf_counter() - clock

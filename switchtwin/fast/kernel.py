@@ -462,10 +462,29 @@ def _drive_inputs(x, d, nd, drive_offset, s):
 
 
 @njit(cache=True, error_model="numpy")
+def mirror(z, nm, nd):
+    """Copy rail A's modal values onto rail B's and each M1 drive's onto its M2 (the
+    symmetric half of a state or a rate)."""
+    for k in range(2 * nm):
+        z[2 * nm + k] = z[k]
+    drive_offset = 4 * nm
+    control = drive_offset + 5 * nd
+    for d in range(0, nd, 2):
+        for j in range(5):
+            z[drive_offset + 5 * (d + 1) + j] = z[drive_offset + 5 * d + j]
+        for loop in range(3):
+            z[control + loop * nd + d + 1] = z[control + loop * nd + d]
+
+
+@njit(cache=True, error_model="numpy")
 def rhs(t, x, out, omega2, damping, gravity, shapes, drive, cp, ctl, steps, mode, drifts,
-        work, forces, torques):
+        work, forces, torques, half):
     """dx/dt of the whole switch into ``out``; ``forces`` (2, 2 nb) and ``torques`` (nd)
-    receive the port forces and load torques."""
+    receive the port forces and load torques.
+
+    ``half``: the state is symmetric (rail B = rail A, each M2 = its M1, and so are the
+    mode and the drives): only rail A and the M1 drives are computed, then mirrored.
+    """
     nm = omega2.size
     nb = shapes.shape[0] // 2
     nd = 2 * nb
@@ -473,16 +492,21 @@ def rhs(t, x, out, omega2, damping, gravity, shapes, drive, cp, ctl, steps, mode
     ua, ub, va, vb = work[0], work[1], work[2], work[3]
     loc, local_out, s, ds = work[4], work[5], work[6], work[7]
     _ports(x, shapes, nm, 0, False, ua)
-    _ports(x, shapes, nm, 1, False, ub)
     _ports(x, shapes, nm, 0, True, va)
-    _ports(x, shapes, nm, 1, True, vb)
+    if half:
+        for p in range(2 * nb):
+            ub[p] = ua[p]
+            vb[p] = va[p]
+    else:
+        _ports(x, shapes, nm, 1, False, ub)
+        _ports(x, shapes, nm, 1, True, vb)
     for b in range(nb):
         _bearer_inputs(b, nb, ua, ub, va, vb, x, drive_offset, loc)
         bearer_forces(loc, drive[2 * b, RADIUS_], drive[2 * b + 1, RADIUS_], cp, local_out)
         forces[0, b], forces[0, nb + b] = local_out[0], local_out[1]
         forces[1, b], forces[1, nb + b] = local_out[2], local_out[3]
         torques[2 * b], torques[2 * b + 1] = local_out[4], local_out[5]
-    for r in range(2):
+    for r in range(1 if half else 2):
         q0 = 2 * r * nm
         v0 = q0 + nm
         for k in range(nm):
@@ -494,7 +518,7 @@ def rhs(t, x, out, omega2, damping, gravity, shapes, drive, cp, ctl, steps, mode
     reference = work[8]
     reference[0], reference[1] = command(t, steps, ctl[CMD_T_], ctl[CMD_0_])
     control = drive_offset + 5 * nd
-    for d in range(nd):
+    for d in range(0, nd, 2 if half else 1):
         _drive_inputs(x, d, nd, drive_offset, s)
         drive_local(t, d, s, torques[d], drive, mode, ctl, reference, drifts, ds)
         base = drive_offset + 5 * d
@@ -503,13 +527,15 @@ def rhs(t, x, out, omega2, damping, gravity, shapes, drive, cp, ctl, steps, mode
         out[control + d] = ds[5]
         out[control + nd + d] = ds[6]
         out[control + 2 * nd + d] = ds[7]
+    if half:
+        mirror(out, nm, nd)
 
 
 # -- structured W and the solve of (I - mu W) z = b ----------------------------------------
 @njit(cache=True, error_model="numpy")
 def jacobian(t, x, shapes, drive, cp, ctl, steps, mode, drifts, work, bearer_jac, drive_jac,
-             grad, pin_jac):
-    """Local Jacobians, analytically.
+             grad, pin_jac, half):
+    """Local Jacobians, analytically (``half``: the M1 drives' only, see :func:`rhs`).
 
     bearer_jac (nb, 6, 12): d bearer_forces / d loc;
     drive_jac (nd, 8, 9): d drive_local / d (s, T_L), with T_L's dependence on the
@@ -530,7 +556,7 @@ def jacobian(t, x, shapes, drive, cp, ctl, steps, mode, drifts, work, bearer_jac
         _bearer_inputs(b, nb, ua, ub, va, vb, x, drive_offset, loc)
         bearer_jacobian(loc, drive[2 * b, RADIUS_], drive[2 * b + 1, RADIUS_], cp, base_out,
                         bearer_jac[b], pin_jac)
-        for j in range(2):
+        for j in range(1 if half else 2):
             d = 2 * b + j
             _drive_inputs(x, d, nd, drive_offset, s)
             drive_jacobian(t, d, s, base_out[4 + j], drive, mode, ctl, reference, drifts,
@@ -598,9 +624,8 @@ def jacobian_differences(t, x, shapes, drive, cp, ctl, steps, mode, drifts, work
 
 
 @njit(cache=True, error_model="numpy", fastmath=LINEAR_ALGEBRA_FASTMATH)
-def lu_factor(a, pivots):
-    """In-place LU with partial pivoting of the square matrix ``a``."""
-    n = a.shape[0]
+def lu_factor_size(a, pivots, n):
+    """In-place LU with partial pivoting of the leading n x n block of ``a``."""
     for k in range(n):
         best, row = abs(a[k, k]), k
         for i in range(k + 1, n):
@@ -614,15 +639,13 @@ def lu_factor(a, pivots):
         for i in range(k + 1, n):
             a[i, k] *= inverse
             factor = a[i, k]
-            if factor != 0.0:
-                for j in range(k + 1, n):
-                    a[i, j] -= factor * a[k, j]
+            for j in range(k + 1, n):
+                a[i, j] -= factor * a[k, j]
 
 
 @njit(cache=True, error_model="numpy", fastmath=LINEAR_ALGEBRA_FASTMATH)
-def lu_solve(a, pivots, b):
-    """Solve in place with the factors of :func:`lu_factor`."""
-    n = a.shape[0]
+def lu_solve_size(a, pivots, b, n):
+    """Solve in place with the leading n x n factors of :func:`lu_factor_size`."""
     for k in range(n):
         row = pivots[k]
         if row != k:
@@ -641,7 +664,7 @@ def lu_solve(a, pivots, b):
 
 @njit(cache=True, error_model="numpy", fastmath=LINEAR_ALGEBRA_FASTMATH)
 def lu_factor_block(a, pivots, d):
-    """:func:`lu_factor` of the block ``a[d]`` (no array views in the hot loop)."""
+    """:func:`lu_factor_size` of the block ``a[d]`` (no array views in the hot loop)."""
     n = a.shape[1]
     for k in range(n):
         best, row = abs(a[d, k, k]), k
@@ -662,7 +685,7 @@ def lu_factor_block(a, pivots, d):
 
 @njit(cache=True, error_model="numpy", fastmath=LINEAR_ALGEBRA_FASTMATH)
 def lu_solve_block(a, pivots, d, b, offset):
-    """:func:`lu_solve` with the block ``a[d]`` on ``b[offset: offset + n]``."""
+    """:func:`lu_solve_size` with the block ``a[d]`` on ``b[offset: offset + n]``."""
     n = a.shape[1]
     for k in range(n):
         row = pivots[d, k]
@@ -689,9 +712,13 @@ def _global_port(b, nb, local):
 
 @njit(cache=True, error_model="numpy", fastmath=LINEAR_ALGEBRA_FASTMATH)
 def factor(mu, omega2, damping, shapes, bearer_jac, drive_jac, fac, flex, drive_lu,
-           drive_piv, drive_w, port_m, port_n, port_a, port_piv):
+           drive_piv, drive_w, port_m, port_n, port_a, port_piv, half):
     """Factor (I - mu W): modal gains ``fac``, one-step port flexibility ``flex``,
-    drive blocks, and the port-force system ``port_a``."""
+    drive blocks, and the port-force system ``port_a``.
+
+    ``half``: W restricted to symmetric vectors (rail B = rail A, M2 = M1), where the
+    hopper carries nothing: the M1 drive blocks and rail A's 2 nb port forces only.
+    """
     nm = omega2.size
     nb = shapes.shape[0] // 2
     nd = 2 * nb
@@ -703,7 +730,7 @@ def factor(mu, omega2, damping, shapes, bearer_jac, drive_jac, fac, flex, drive_
             for k in range(nm):
                 total += shapes[p, k] * fac[k] * shapes[q, k]
             flex[p, q] = mu * mu * total
-    for d in range(nd):
+    for d in range(0, nd, 2 if half else 1):
         for i in range(8):
             for j in range(8):
                 drive_lu[d, i, j] = (1.0 if i == j else 0.0) - mu * drive_jac[d, i, j]
@@ -718,45 +745,47 @@ def factor(mu, omega2, damping, shapes, bearer_jac, drive_jac, fac, flex, drive_
                 m = bearer_jac[b, i, j]
                 n = bearer_jac[b, i, 4 + j]
                 for jj in range(2):
-                    d = 2 * b + jj
+                    d = 2 * b + (0 if half else jj)
                     coupling = (bearer_jac[b, i, 8 + 2 * jj] * drive_w[d, 3]
                                 + bearer_jac[b, i, 9 + 2 * jj] * drive_w[d, 4])
                     m += coupling * bearer_jac[b, 4 + jj, j]
                     n += coupling * bearer_jac[b, 4 + jj, 4 + j]
                 port_m[b, i, j] = m
                 port_n[b, i, j] = n
-    # A = I - M G - N G / mu, G block diagonal by rail.
-    n_ports = 4 * nb
+    # A = I - M G - N G / mu, G block diagonal by rail (half: rail A's rows, with
+    # rail B's columns folded onto rail A's).
+    n_ports = (2 if half else 4) * nb
     for i in range(n_ports):
         for j in range(n_ports):
             port_a[i, j] = 1.0 if i == j else 0.0
     for b in range(nb):
-        for i in range(4):
+        for i in range(2 if half else 4):
             gi = _global_port(b, nb, i)
             for lj in range(4):
-                rail = lj // 2
-                gl = _global_port(b, nb, lj)
-                p = gl - rail * 2 * nb
+                rail = 0 if half else lj // 2
+                p = (lj % 2) * nb + b
                 m = port_m[b, i, lj] + port_n[b, i, lj] / mu
                 if m != 0.0:
                     for q in range(2 * nb):
                         port_a[gi, rail * 2 * nb + q] -= m * flex[p, q]
-    lu_factor(port_a, port_piv)
+    lu_factor_size(port_a, port_piv, n_ports)
 
 
 @njit(cache=True, error_model="numpy", fastmath=LINEAR_ALGEBRA_FASTMATH)
 def solve(mu, rhs_vec, z, omega2, shapes, fac, flex, drive_lu, drive_piv, drive_w, port_m,
-          port_n, port_a, port_piv, bearer_jac, work):
-    """z = (I - mu W)^-1 rhs_vec with the factors of :func:`factor`."""
+          port_n, port_a, port_piv, bearer_jac, work, half):
+    """z = (I - mu W)^-1 rhs_vec with the factors of :func:`factor` (``half``: for a
+    symmetric rhs_vec, whose solution is symmetric)."""
     nm = omega2.size
     nb = shapes.shape[0] // 2
     nd = 2 * nb
     drive_offset = 4 * nm
     control = drive_offset + 5 * nd
-    n_ports = 4 * nb
+    rails = 1 if half else 2
+    n_ports = 2 * rails * nb
     u0, ud0, port_f, y0 = work[0], work[1], work[2], work[3]
     # Modes: zv0 = fac (bv - mu w^2 bq), zq0 = bq + mu zv0 (kept in z for now).
-    for r in range(2):
+    for r in range(rails):
         q0 = 2 * r * nm
         v0 = q0 + nm
         for k in range(nm):
@@ -771,7 +800,8 @@ def solve(mu, rhs_vec, z, omega2, shapes, fac, flex, drive_lu, drive_piv, drive_
             u0[r * 2 * nb + p] = tu
             ud0[r * 2 * nb + p] = tv
     # Drives: y0 = S^-1 b (stored per drive in y0[8 d: 8 d + 8]).
-    for d in range(nd):
+    step = 2 if half else 1
+    for d in range(0, nd, step):
         base = drive_offset + 5 * d
         for j in range(5):
             y0[8 * d + j] = rhs_vec[base + j]
@@ -783,20 +813,20 @@ def solve(mu, rhs_vec, z, omega2, shapes, fac, flex, drive_lu, drive_piv, drive_
     for i in range(n_ports):
         port_f[i] = 0.0
     for b in range(nb):
-        for i in range(4):
+        for i in range(2 * rails):
             gi = _global_port(b, nb, i)
             total = 0.0
             for j in range(4):
-                gj = _global_port(b, nb, j)
+                gj = (j % 2) * nb + b if half else _global_port(b, nb, j)
                 total += port_m[b, i, j] * u0[gj] + port_n[b, i, j] * ud0[gj]
             for jj in range(2):
-                d = 2 * b + jj
+                d = 2 * b + (0 if half else jj)
                 total += (bearer_jac[b, i, 8 + 2 * jj] * y0[8 * d + 3]
                           + bearer_jac[b, i, 9 + 2 * jj] * y0[8 * d + 4])
             port_f[gi] = total
-    lu_solve(port_a, port_piv, port_f)
+    lu_solve_size(port_a, port_piv, port_f, n_ports)
     # Ports: U = U0 + G F, U' = U0' + G F / mu.
-    for r in range(2):
+    for r in range(rails):
         for p in range(2 * nb):
             total = 0.0
             for q in range(2 * nb):
@@ -804,11 +834,11 @@ def solve(mu, rhs_vec, z, omega2, shapes, fac, flex, drive_lu, drive_piv, drive_
             u0[r * 2 * nb + p] += total
             ud0[r * 2 * nb + p] += total / mu
     # Drives: y = y0 + w s, s = t_u . U_loc + t_v . U'_loc.
-    for d in range(nd):
+    for d in range(0, nd, step):
         b, jj = d // 2, d % 2
         s = 0.0
         for j in range(4):
-            gj = _global_port(b, nb, j)
+            gj = (j % 2) * nb + b if half else _global_port(b, nb, j)
             s += bearer_jac[b, 4 + jj, j] * u0[gj] + bearer_jac[b, 4 + jj, 4 + j] * ud0[gj]
         base = drive_offset + 5 * d
         for j in range(5):
@@ -817,7 +847,7 @@ def solve(mu, rhs_vec, z, omega2, shapes, fac, flex, drive_lu, drive_piv, drive_
         z[control + nd + d] = y0[8 * d + 6] + drive_w[d, 6] * s
         z[control + 2 * nd + d] = y0[8 * d + 7] + drive_w[d, 7] * s
     # Modes: zv = zv0 + fac mu Phi^T F, zq = bq + mu zv.
-    for r in range(2):
+    for r in range(rails):
         q0 = 2 * r * nm
         v0 = q0 + nm
         for k in range(nm):
@@ -826,6 +856,8 @@ def solve(mu, rhs_vec, z, omega2, shapes, fac, flex, drive_lu, drive_piv, drive_
                 load += shapes[p, k] * port_f[r * 2 * nb + p]
             z[v0 + k] += fac[k] * mu * load
             z[q0 + k] = rhs_vec[q0 + k] + mu * z[v0 + k]
+    if half:
+        mirror(z, nm, nd)
 
 
 @njit(cache=True, error_model="numpy")
@@ -859,9 +891,10 @@ def time_derivative(t, y, f0, f_t, shapes, drive, ctl, steps, mode, drifts, work
 @njit(cache=True, error_model="numpy")
 def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, max_step,
                       jacobian_every, max_steps, omega2, damping, gravity, shapes, drive, cp,
-                      ctl, steps, mode, drifts, stats):
+                      ctl, steps, mode, drifts, stats, half):
     """Integrate from ``t0`` to ``t1`` in place on ``y``, starting with step ``h``.
 
+    ``half`` integrates a symmetric state on its symmetric half (see :func:`rhs`).
     Writes the state at every ``out_times[i]`` in (t0, t1) (Hermite-cubic dense
     output) into ``out_states[i]``, starting at index ``n_out``; returns (next index,
     last accepted step), or (-1, h) if the step fell below 1e-12 s, (-2, t) if more
@@ -903,10 +936,10 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
     pin_jac = np.zeros((2, 4))
     t = t0
     rhs(t, y, f0, omega2, damping, gravity, shapes, drive, cp, ctl, steps, mode, drifts, work,
-        forces, torques)
+        forces, torques, half)
     stats[RHS_] += 1
     jacobian(t, y, shapes, drive, cp, ctl, steps, mode, drifts, work, bearer_jac, drive_jac,
-             grad, pin_jac)
+             grad, pin_jac, half)
     time_derivative(t, y, f0, f_t, shapes, drive, ctl, steps, mode, drifts, work, torques)
     stats[JACOBIANS_] += 1
     factored_mu = -1.0
@@ -924,28 +957,28 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
         mu = GAMMA * h
         if mu != factored_mu:
             factor(mu, omega2, damping, shapes, bearer_jac, drive_jac, fac, flex, drive_lu,
-                   drive_piv, drive_w, port_m, port_n, port_a, port_piv)
+                   drive_piv, drive_w, port_m, port_n, port_a, port_piv, half)
             factored_mu = mu
         for i in range(n):
             stage[i] = f0[i] + mu * f_t[i]
         solve(mu, stage, k1, omega2, shapes, fac, flex, drive_lu, drive_piv, drive_w, port_m,
-              port_n, port_a, port_piv, bearer_jac, solve_work)
+              port_n, port_a, port_piv, bearer_jac, solve_work, half)
         for i in range(n):
             stage[i] = y[i] + h * k1[i]
         rhs(t + h, stage, f1, omega2, damping, gravity, shapes, drive, cp, ctl, steps, mode,
-            drifts, work, forces, torques)
+            drifts, work, forces, torques, half)
         stats[RHS_] += 1
         for i in range(n):
             f1[i] -= 2.0 * k1[i] + mu * f_t[i]
         solve(mu, f1, k2, omega2, shapes, fac, flex, drive_lu, drive_piv, drive_w, port_m,
-              port_n, port_a, port_piv, bearer_jac, solve_work)
+              port_n, port_a, port_piv, bearer_jac, solve_work, half)
         # Error estimate against the embedded order-1 solution, filtered through
         # (I - gamma h W)^-1 so that stiff, decaying components do not count.
         for i in range(n):
             y_new[i] = y[i] + h * (1.5 * k1[i] + 0.5 * k2[i])
             stage[i] = 0.5 * h * (k1[i] + k2[i])
         solve(mu, stage, k2, omega2, shapes, fac, flex, drive_lu, drive_piv, drive_w, port_m,
-              port_n, port_a, port_piv, bearer_jac, solve_work)
+              port_n, port_a, port_piv, bearer_jac, solve_work, half)
         error = 0.0
         worst = 0
         for i in range(n):
@@ -962,10 +995,10 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
                 return -1, h
             if age > 0:
                 rhs(t, y, f0, omega2, damping, gravity, shapes, drive, cp, ctl, steps, mode,
-                    drifts, work, forces, torques)       # load torques at (t, y) again
+                    drifts, work, forces, torques, half)       # load torques at (t, y) again
                 stats[RHS_] += 1
                 jacobian(t, y, shapes, drive, cp, ctl, steps, mode, drifts, work, bearer_jac,
-                         drive_jac, grad, pin_jac)
+                         drive_jac, grad, pin_jac, half)
                 time_derivative(t, y, f0, f_t, shapes, drive, ctl, steps, mode, drifts, work,
                                 torques)
                 stats[JACOBIANS_] += 1
@@ -977,7 +1010,7 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
             stats[5 + worst] += 1
         t_new = t1 if last else t + h
         rhs(t_new, y_new, f1, omega2, damping, gravity, shapes, drive, cp, ctl, steps, mode,
-            drifts, work, forces, torques)
+            drifts, work, forces, torques, half)
         stats[RHS_] += 1
         # Dense output on (t, t_new].
         while index < out_times.size and out_times[index] <= t_new and out_times[index] < t1:
@@ -1000,7 +1033,7 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
         age += 1
         if age >= jacobian_every:
             jacobian(t, y, shapes, drive, cp, ctl, steps, mode, drifts, work, bearer_jac,
-                     drive_jac, grad, pin_jac)
+                     drive_jac, grad, pin_jac, half)
             time_derivative(t, y, f0, f_t, shapes, drive, ctl, steps, mode, drifts, work,
                             torques)
             stats[JACOBIANS_] += 1
