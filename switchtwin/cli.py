@@ -76,7 +76,13 @@ def _run(arguments: argparse.Namespace) -> int:
     design = load_design(arguments.design)
     names = arguments.scenario or list(BUNDLED)
     scenarios = [load_scenario(name) for name in names]
-    settings = SolverSettings(rtol=arguments.rtol, output_step=arguments.output_step)
+    settings = SolverSettings(rtol=arguments.rtol, output_step=arguments.output_step,
+                              path=arguments.path)
+    if arguments.path == "fast" and not arguments.json:
+        from switchtwin.fast import compile_kernels
+
+        print(f"fast-path kernels ready in {compile_kernels():.2f} s (compiled once per "
+              f"machine, then loaded from Numba's cache)", flush=True)
     study = run_case_study(design, scenarios, settings, sweep=not arguments.no_sweep,
                            controllers=not arguments.scenario, brake_variant=True)
     out = Path(arguments.out)
@@ -197,8 +203,11 @@ def build_parser() -> argparse.ArgumentParser:
                      help="run only this scenario (bundled name or TOML file); repeatable")
     run.add_argument("--no-sweep", action="store_true",
                      help="margins from the linearisation only (skip the nonlinear sweep)")
+    run.add_argument("--path", choices=("fast", "reference"), default="fast",
+                     help="integration path: the compiled fast path (default) or the "
+                     "reference solver (SciPy Radau)")
     run.add_argument("--rtol", type=float, default=1e-5,
-                     help="relative tolerance of the solver (default 1e-5)")
+                     help="relative tolerance of the reference solver (default 1e-5)")
     run.add_argument("--output-step", type=float, default=2e-3,
                      help="sampling step of the results [s] (default 0.002)")
     run.set_defaults(handler=_run)

@@ -151,7 +151,8 @@ def render_case_study(study) -> str:
                                  if report is study.brake_failure else "")
         lines += [f"Scenario {label}: {scenario.description}",
                   f"  controller {report.run.controller}; "
-                  f"{'PASS' if report.passed else 'FAIL'}: {report.outcome}"]
+                  f"{'PASS' if report.passed else 'FAIL'}: {report.outcome}",
+                  f"  solver: {solver_summary(report.run)}"]
         rows = [[r.name, r.limit, f"{_format(r.value)} {r.unit}", "pass" if r.passed else "FAIL",
                  _format(r.paper)] for r in report.requirements]
         lines += ["  " + line for line in _table(["requirement", "limit", "ours", "check",
@@ -186,6 +187,20 @@ def render_case_study(study) -> str:
     return "\n".join(lines)
 
 
+def solver_summary(run) -> str:
+    """Which path integrated a run, its wall time and the real-time factor."""
+    attrs = run.result.dataset.attrs
+    wall = float(attrs.get("solver_wall_s", float("nan")))
+    text = (f"{attrs.get('solver_path', 'reference')} path, {1e3 * wall:.0f} ms wall for "
+            f"{run.scenario.duration:g} s simulated ({run.scenario.duration / wall:.0f}x real "
+            f"time)")
+    if "solver_steps" in attrs:
+        text += f", {attrs['solver_steps']:.0f} steps"
+    if attrs.get("solver_fallback"):
+        text += f"; {attrs['solver_fallback']}"
+    return text
+
+
 def case_study_to_dict(study) -> dict[str, Any]:
     """The case study as plain data."""
     def margins(value):
@@ -205,6 +220,8 @@ def case_study_to_dict(study) -> dict[str, Any]:
     runs = study.scenarios + ([study.brake_failure] if study.brake_failure else [])
     data["scenarios"] = [{
         "name": r.run.scenario.name, "brake": r.run.design.brake, "controller": r.run.controller,
+        "solver": {key[len("solver_"):]: value for key, value in
+                   r.run.result.dataset.attrs.items() if key.startswith("solver_")},
         "passed": r.passed, "throw_completed": r.throw_completed, "outcome": r.outcome,
         "requirements": [dataclasses.asdict(q) for q in r.requirements],
         "peak_current_A": r.metrics.peak_current,

@@ -84,18 +84,21 @@ class Result:
     def signal(self, name: str, drive: str | None = None, bearer: str | None = None,
                rail: str | None = None) -> NDArray:
         """One signal as a NumPy array, picked by drive, bearer and rail."""
-        selection: dict[str, str] = {}
+        selection: dict[str, int] = {}
         for dimension, label in (("drive", drive), ("bearer", bearer), ("rail", rail)):
             if label is not None:
-                if label not in self.dataset[dimension].to_numpy():
-                    raise InputError(dimension, label,
-                                     f"one of {list(self.dataset[dimension].to_numpy())}")
-                selection[dimension] = label
-        array = self[name].sel(selection)
-        extra = [d for d in array.dims if d != "time"]
+                labels = [str(v) for v in self.dataset[dimension].to_numpy()]
+                if label not in labels:
+                    raise InputError(dimension, label, f"one of {labels}")
+                selection[dimension] = labels.index(label)
+        variable = self[name].variable            # positional indexing: no index lookups
+        extra = [d for d in variable.dims if d != "time" and d not in selection]
         if extra:
-            raise InputError(f"{name} selection", selection, f"a choice of {extra} as well")
-        return array.to_numpy()
+            chosen = {d: label for d, label in (("drive", drive), ("bearer", bearer),
+                                               ("rail", rail)) if label is not None}
+            raise InputError(f"{name} selection", chosen, f"a choice of {extra} as well")
+        index = tuple(slice(None) if d == "time" else selection[d] for d in variable.dims)
+        return np.asarray(variable.values[index])
 
     def unit(self, name: str) -> str:
         """The unit of a signal."""

@@ -49,7 +49,7 @@ class FastSettings:
 
     rtol: float = 1e-3
     atol_scale: float = 50.0
-    max_step: float = 0.02
+    max_step: float = 0.05
     initial_step: float = 1e-5
     jacobian_every: int = 1
     max_steps: int = 1_000_000
