@@ -2,28 +2,37 @@
 
     python3 tasks.py bench [--quick] [--repeats N] [--out benchmarks/results.json]
 
-Prints a table and writes JSON with, for each bundled scenario:
-- wall time (median of ``--repeats`` runs after a warm-up run) of each solver
-  path available, and the real-time factor (simulated / wall);
-- the reference path against itself at two tolerances a factor of 100 apart
-  (max cam-angle and current differences, differences in peak current,
-  settling time and final throw): is it converged?
-Then how the cost grows with the number of rail elements (N = 11, 33, 99, 330),
-the number of bearers (3, 6, 12) and the simulated time.
+Prints tables and writes JSON with:
 
-Solver paths: "reference" is SciPy Radau at rtol 1e-5 (the default of every
-command) and "reference-tight" at rtol 1e-7; the fast compiled path is the
-subject of the speed issue and is reported here once it exists.
+- compilation: the fast path's kernels compiled cold (an empty Numba cache) and
+  loaded from the cache, each in a fresh process;
+- per bundled scenario: wall time of the fast path (median of ``--repeats`` runs
+  after a warm-up, one core, compilation excluded) and of the reference path
+  (SciPy Radau, rtol 1e-5), their ratio, the real-time factors, the accuracy of
+  the fast path against the reference (max cam-angle and current differences,
+  differences in peak current, settling time and final throw), and the reference
+  against itself at rtol 1e-5 and 1e-7 (is it converged?);
+- cost growth of the fast path with the rail elements N (11, 33, 99, 330: set-up
+  and integration apart), with the bearers (3, 6, 12) and with simulated time;
+- the fault campaign of the speed issue (1000 runs; ``--quick``: a 100-run sample,
+  extrapolated) on every core, with its table of settling time, peak current and
+  throw per run (CSV next to the JSON);
+- a profile of the kernel: microseconds per call of its parts and per step.
+
+Timings are wall-clock on a shared machine: medians, not minima, are reported.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import dataclasses
 import json
 import os
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -33,14 +42,18 @@ import numpy as np
 
 from switchtwin.casestudy import report_scenario
 from switchtwin.design import Bearer, load_design
-from switchtwin.scenarios import BUNDLED, load_scenario, run_scenario
+from switchtwin.scenarios import BUNDLED, load_scenario, run_scenario, scenario_system
 from switchtwin.simulate import SolverSettings
 
-PATHS = {"reference": SolverSettings(rtol=1e-5), "reference-tight": SolverSettings(rtol=1e-7)}
+FAST = SolverSettings(path="fast")
+REFERENCE = SolverSettings(path="reference", rtol=1e-5)
+TIGHT = SolverSettings(path="reference", rtol=1e-7)
 
 
-def timed(function, repeats: int):
-    function()                                          # warm-up
+def timed(function, repeats: int, warm_up: bool = True):
+    """(median wall [s], last value) of ``repeats`` calls, after one warm-up call."""
+    if warm_up:
+        function()
     walls, value = [], None
     for _ in range(repeats):
         start = time.perf_counter()
@@ -49,9 +62,14 @@ def timed(function, repeats: int):
     return statistics.median(walls), value
 
 
+def solver_wall(run) -> float:
+    """The integration's own wall time [s] (no set-up, no labelling)."""
+    return float(run.result.dataset.attrs["solver_wall_s"])
+
+
 def accuracy(run, truth) -> dict[str, float]:
     """Differences of ``run`` against ``truth`` on a common time grid."""
-    grid = np.linspace(0.0, truth.scenario.duration, 4001)
+    grid = np.linspace(0.0, truth.scenario.duration, 12001)
     cam, current = 0.0, 0.0
     for drive in truth.result.drives:
         def on(r, name, d=drive):
@@ -60,7 +78,7 @@ def accuracy(run, truth) -> dict[str, float]:
         current = max(current, float(np.abs(on(run, "current") - on(truth, "current")).max()))
     a, b = report_scenario(run).metrics, report_scenario(truth).metrics
     settling = max(abs(a.step[d].settling_time - b.step[d].settling_time) for d in b.step)
-    return {"max_cam_angle_difference_deg": np.rad2deg(cam),
+    return {"max_cam_angle_difference_deg": float(np.rad2deg(cam)),
             "max_current_difference_A": current,
             "peak_current_difference_A": max(abs(a.peak_current[d] - b.peak_current[d])
                                              for d in b.peak_current),
@@ -83,74 +101,224 @@ def with_bearers(design, count: int):
     return dataclasses.replace(design, bearers=tuple(bearers))
 
 
+def compile_times() -> dict[str, float]:
+    """Kernel compilation cold (empty cache) and warm (cache hit), fresh processes."""
+    code = "from switchtwin.fast import compile_kernels; print(compile_kernels())"
+    times = {}
+    with tempfile.TemporaryDirectory() as cache:
+        environment = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        for label in ("cold_compile_s", "cached_load_s"):
+            output = subprocess.run([sys.executable, "-c", code], env=environment, check=True,
+                                    capture_output=True, text=True).stdout
+            times[label] = float(output.strip().splitlines()[-1])
+    return times
+
+
+def kernel_profile(design) -> dict[str, float]:
+    """Microseconds per call of the kernel's parts at a mid-throw state."""
+    from numba import njit
+
+    from switchtwin.fast import FastPath, kernel
+    from switchtwin.solve import integrate
+
+    normal = load_scenario("normal")
+    system = scenario_system(design, normal)
+    trajectory = integrate(system, system.equilibrium(), system.initial_mode(), 1.7, 1e-3,
+                           rtol=1e-5, jacobian=system.jacobian)
+    x = trajectory.states[-1].copy()
+    fast = FastPath(system)
+    packed, drifts = fast.pack_mode(system.initial_mode())
+    nb, nd, nm = system.layout.n_bearers, system.layout.n_drives, system.rail.n_modes
+
+    @njit
+    def loop(part, count, x, omega2, damping, gravity, shapes, drive, cp, ctl, steps, mode,
+             drifts, half):
+        n = x.size
+        work = np.zeros((12, 16 * nb))
+        forces, torques, out, z = np.zeros((2, 2 * nb)), np.zeros(nd), np.zeros(n), np.zeros(n)
+        bj, dj = np.zeros((nb, 6, 12)), np.zeros((nd, 8, 9))
+        grad, pin = np.zeros((4, 8)), np.zeros((2, 4))
+        fac, flex = np.zeros(nm), np.zeros((2 * nb, 2 * nb))
+        dlu, dpiv, dw = np.zeros((nd, 8, 8)), np.zeros((nd, 8), dtype=np.int64), np.zeros((nd, 8))
+        pm, pn = np.zeros((nb, 4, 4)), np.zeros((nb, 4, 4))
+        pa, ppiv = np.zeros((4 * nb, 4 * nb)), np.zeros(4 * nb, dtype=np.int64)
+        sw = np.zeros((4, 8 * nd))
+        kernel.jacobian(1.7, x, shapes, drive, cp, ctl, steps, mode, drifts, work, bj, dj, grad,
+                        pin, half)
+        kernel.factor(1e-3, omega2, damping, shapes, bj, dj, fac, flex, dlu, dpiv, dw, pm, pn, pa,
+                      ppiv, half)
+        for _ in range(count):
+            if part == 0:
+                kernel.rhs(1.7, x, out, omega2, damping, gravity, shapes, drive, cp, ctl, steps,
+                           mode, drifts, work, forces, torques, half)
+            elif part == 1:
+                kernel.jacobian(1.7, x, shapes, drive, cp, ctl, steps, mode, drifts, work, bj,
+                                dj, grad, pin, half)
+            elif part == 2:
+                kernel.factor(1e-3, omega2, damping, shapes, bj, dj, fac, flex, dlu, dpiv, dw,
+                              pm, pn, pa, ppiv, half)
+            else:
+                kernel.solve(1e-3, x, z, omega2, shapes, fac, flex, dlu, dpiv, dw, pm, pn, pa,
+                             ppiv, bj, sw, half)
+        return out[0] + z[0]
+
+    arguments = (x, fast.omega2, fast.damping, fast.gravity, fast.shapes, fast.drive,
+                 fast.contact, fast.control, fast.steps, packed, drifts)
+    profile = {}
+    for half in (False, True):
+        for part, name in enumerate(("rhs", "jacobian", "factor", "solve")):
+            loop(part, 10, *arguments, half)
+            count = 20000
+            walls = []
+            for _ in range(5):
+                start = time.perf_counter()
+                loop(part, count, *arguments, half)
+                walls.append((time.perf_counter() - start) / count * 1e6)
+            profile[f"{name}{'_half' if half else ''}_us"] = statistics.median(walls)
+    return profile
+
+
+def campaign(design, quick: bool, out: Path) -> dict:
+    from switchtwin.batch import fault_campaign, run_batch
+
+    cases = fault_campaign(design)
+    sample = cases[:: len(cases) // 100] if quick else cases
+    start = time.perf_counter()
+    rows = run_batch(sample, FAST)
+    wall = time.perf_counter() - start
+    table = out.with_name("campaign.csv")
+    with table.open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["run", "settling_time_s", "peak_current_A", "peak_current_drive",
+                         "throw_mm", "throw_completed", "passed"])
+        for row in rows:
+            writer.writerow([row.label, f"{row.settling_time:.4f}", f"{row.peak_current:.3f}",
+                             row.peak_current_drive, f"{row.throw_mm:.3f}",
+                             row.throw_completed, row.passed])
+    completed = sum(r.throw_completed for r in rows)
+    return {"runs": len(sample), "wall_s": wall, "processes": os.cpu_count(),
+            "extrapolated_1000_runs_s": 1000 * wall / len(sample),
+            "throws_completed": completed, "table": str(table)}
+
+
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--quick", action="store_true", help="one repeat, fewer sizes")
+    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--quick", action="store_true",
+                        help="3 repeats, N up to 99, a 100-run campaign sample")
     parser.add_argument("--out", default="benchmarks/results.json")
     arguments = parser.parse_args(argv)
-    repeats = 1 if arguments.quick else arguments.repeats
+    repeats = 3 if arguments.quick else arguments.repeats
+    out = Path(arguments.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
     design = load_design()
     output: dict = {"machine": {"cpus": os.cpu_count()}, "scenarios": {}, "scaling": {}}
-    print(f"{'scenario':15s} {'path':16s} {'wall s':>8s} {'x real time':>12s}")
+
+    output["compilation"] = compile_times()
+    print("fast-path kernels: compiled cold in {cold_compile_s:.1f} s, loaded from the cache "
+          "in {cached_load_s:.2f} s".format(**output["compilation"]))
+
+    print(f"\n{'scenario':14s} {'fast ms':>8s} {'x real':>7s} {'reference s':>12s} "
+          f"{'x real':>7s} {'ratio':>6s}  fast vs reference")
     for name in BUNDLED:
         scenario = load_scenario(name)
-        runs = {}
-        entry = {}
-        for path, settings in PATHS.items():
-            wall, run = timed(lambda s=settings, sc=scenario: run_scenario(design, sc, s),
-                              1 if path == "reference-tight" else repeats)
-            runs[path] = run
-            entry[path] = {"wall_s": wall, "real_time_factor": scenario.duration / wall}
-            print(f"{name:15s} {path:16s} {wall:8.2f} {scenario.duration / wall:12.2f}")
-        entry["reference_vs_tight"] = accuracy(runs["reference"], runs["reference-tight"])
+        system = scenario_system(design, scenario)
+        fast_wall, fast = timed(lambda sc=scenario, s=system: run_scenario(design, sc, FAST,
+                                                                            system=s), repeats)
+        walls = [solver_wall(run_scenario(design, scenario, FAST, system=system))
+                 for _ in range(repeats)]
+        reference_wall, reference = timed(
+            lambda sc=scenario, s=system: run_scenario(design, sc, REFERENCE, system=s),
+            max(1, repeats // 3), warm_up=False)
+        tight = run_scenario(design, scenario, TIGHT, system=system)
+        integration = statistics.median(walls)
+        reference_integration = solver_wall(reference)
+        entry = {
+            "simulated_s": scenario.duration,
+            "fast": {"integration_wall_s": integration, "run_wall_s": fast_wall,
+                     "real_time_factor": scenario.duration / integration,
+                     "steps": fast.result.dataset.attrs["solver_steps"],
+                     "symmetric_segments": fast.result.dataset.attrs["solver_symmetric_segments"]},
+            "reference": {"integration_wall_s": reference_integration,
+                          "run_wall_s": reference_wall,
+                          "real_time_factor": scenario.duration / reference_integration},
+            "speed_ratio_reference_over_fast": reference_integration / integration,
+            "fast_vs_reference": accuracy(fast, reference),
+            "reference_vs_tight": accuracy(reference, tight),
+        }
         output["scenarios"][name] = entry
-        print("  reference (1e-5) vs tight (1e-7): " + ", ".join(
-            f"{k} {v:.3g}" for k, v in entry["reference_vs_tight"].items()))
+        diff = entry["fast_vs_reference"]
+        print(f"{name:14s} {1e3 * integration:8.1f} {scenario.duration / integration:7.0f} "
+              f"{reference_integration:12.2f} {scenario.duration / reference_integration:7.1f} "
+              f"{entry['speed_ratio_reference_over_fast']:6.0f}  "
+              f"cam {diff['max_cam_angle_difference_deg']:.4f} deg, current "
+              f"{diff['max_current_difference_A']:.4f} A, settling "
+              f"{1e3 * diff['settling_time_difference_s']:.1f} ms, throw "
+              f"{diff['final_throw_difference_mm']:.4f} mm")
+        self_check = entry["reference_vs_tight"]
+        print(f"{'':14s} reference 1e-5 vs 1e-7: cam {self_check['max_cam_angle_difference_deg']:.2g}"
+              f" deg, current {self_check['max_current_difference_A']:.2g} A, settling "
+              f"{self_check['settling_time_difference_s']:.2g} s")
+
     normal = load_scenario("normal")
     forward = dataclasses.replace(normal, duration=4.0, commands=normal.commands[:1])
-    settings = PATHS["reference"]
-    counts = (11, 33, 99) if arguments.quick else (11, 33, 99, 330)
+    print("\nfast path, forward throw (4 s), cost growth:")
     output["scaling"]["elements"] = {}
-    for count in counts:
+    for count in (11, 33, 99) if arguments.quick else (11, 33, 99, 330):
         sized = dataclasses.replace(design, rail=dataclasses.replace(design.rail,
                                                                      n_elements=count))
-        wall, _ = timed(lambda d=sized: run_scenario(d, forward, settings), 1)
-        output["scaling"]["elements"][count] = wall
-        print(f"elements N = {count:4d}: forward throw (4 s) {wall:6.2f} s")
+        start = time.perf_counter()
+        system = scenario_system(sized, forward)
+        system.equilibrium()
+        setup = time.perf_counter() - start
+        wall, run = timed(lambda d=sized, s=system: solver_wall(
+            run_scenario(d, forward, FAST, system=s)), repeats)
+        steps = run_scenario(sized, forward, FAST, system=system).result.dataset.attrs[
+            "solver_steps"]
+        output["scaling"]["elements"][count] = {"setup_s": setup, "integration_s": run,
+                                                "modes_per_rail": system.rail.n_modes,
+                                                "steps": steps}
+        print(f"  N = {count:4d}: set-up {setup:6.2f} s, integration {1e3 * run:6.1f} ms, "
+              f"{system.rail.n_modes} modes per rail, {steps:.0f} steps")
     output["scaling"]["bearers"] = {}
     for count in (3, 6, 12):
         many = with_bearers(design, count)
-        wall, _ = timed(lambda d=many: run_scenario(d, forward, settings), 1)
-        output["scaling"]["bearers"][count] = wall
-        print(f"bearers {count:2d}: forward throw (4 s) {wall:6.2f} s")
+        system = scenario_system(many, forward)
+        _, wall = timed(lambda d=many, s=system: solver_wall(
+            run_scenario(d, forward, FAST, system=s)), repeats)
+        steps = run_scenario(many, forward, FAST, system=system).result.dataset.attrs[
+            "solver_steps"]
+        output["scaling"]["bearers"][count] = {"integration_s": wall, "steps": steps,
+                                               "per_step_us": 1e6 * wall / steps,
+                                               "states": system.n_states}
+        print(f"  bearers {count:2d}: integration {1e3 * wall:6.1f} ms, {steps:.0f} steps, "
+              f"{1e6 * wall / steps:.1f} us per step, {system.n_states} states")
     output["scaling"]["simulated_time"] = {}
     for trips in (1, 2, 4):
         # Round trips of 6 s each: 0 -> 180 deg at 6k + 1 s, back at 6k + 4 s.
         commands = tuple(c for k in range(trips) for c in ((6.0 * k + 1.0, np.pi),
                                                            (6.0 * k + 4.0, 0.0)))
         scenario = dataclasses.replace(normal, duration=6.0 * trips, commands=commands)
-        wall, _ = timed(lambda s=scenario: run_scenario(design, s, settings), 1)
+        system = scenario_system(design, scenario)
+        _, wall = timed(lambda s=scenario, sy=system: solver_wall(
+            run_scenario(design, s, FAST, system=sy)), repeats)
         output["scaling"]["simulated_time"][6.0 * trips] = wall
-        print(f"simulated {6.0 * trips:4.1f} s ({trips} round trips): {wall:6.2f} s wall")
-    # Campaign throughput: a sample of the 1000-run campaign on every core, extrapolated.
-    from switchtwin.batch import fault_campaign, run_batch
+        print(f"  simulated {6.0 * trips:4.1f} s ({trips} round trips): {1e3 * wall:6.1f} ms")
 
-    campaign = fault_campaign(design)
-    sample = campaign[:: len(campaign) // (10 if arguments.quick else 40)]
-    start = time.perf_counter()
-    rows = run_batch(sample, settings)
-    wall = time.perf_counter() - start
-    per_run = wall / len(sample)
-    output["campaign"] = {"sample_runs": len(sample), "wall_s": wall, "per_run_s": per_run,
-                          "extrapolated_1000_runs_s": 1000 * per_run,
-                          "processes": os.cpu_count(),
-                          "all_throws_completed": all(r.throw_completed for r in rows)}
-    print(f"campaign sample: {len(sample)} runs in {wall:.1f} s on {os.cpu_count()} cores "
-          f"-> 1000 runs ~ {1000 * per_run:.0f} s")
-    Path(arguments.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(arguments.out).write_text(json.dumps(output, indent=2, default=float))
-    print(f"written: {arguments.out}")
+    output["campaign"] = campaign(design, arguments.quick, out)
+    c = output["campaign"]
+    print(f"\ncampaign: {c['runs']} runs in {c['wall_s']:.1f} s on {c['processes']} cores "
+          f"(1000 runs: {c['extrapolated_1000_runs_s']:.1f} s); {c['throws_completed']} "
+          f"throws completed; table {c['table']}")
+
+    output["profile"] = kernel_profile(design)
+    normal_steps = output["scenarios"]["normal"]["fast"]["steps"]
+    output["profile"]["normal_us_per_step"] = (
+        1e6 * output["scenarios"]["normal"]["fast"]["integration_wall_s"] / normal_steps)
+    print("kernel profile [us per call]: " + ", ".join(
+        f"{k[:-3]} {v:.2f}" for k, v in output["profile"].items()))
+    out.write_text(json.dumps(output, indent=2, default=float))
+    print(f"written: {out}")
     return 0
 
 

@@ -191,12 +191,12 @@ def test_fast_path_matches_the_reference_on_a_throw() -> None:
 
 
 @pytest.mark.parametrize(("fault", "dragged", "runaway"), [
-    (PowerLoss(("B1M1",), 1.8), ("B1M1",), ()),
-    (PowerLoss(("B2M1", "B2M2"), 1.4), ("B2M1", "B2M2"), ()),
-    (CamJam("B3M2", 1.5), (), ()),
-    (SensorFreeze("B2M1", 1.7), (), ("B2M1",)),
-    (ParameterDrift("B1M2", "resistance", 1.2, 1.6, 0.4), (), ()),
-], ids=lambda value: value.describe() if hasattr(value, "describe") else None)
+    pytest.param(fault, dragged, runaway, id=fault.describe()) for fault, dragged, runaway in (
+        (PowerLoss(("B1M1",), 1.8), ("B1M1",), ()),
+        (PowerLoss(("B2M1", "B2M2"), 1.4), ("B2M1", "B2M2"), ()),
+        (CamJam("B3M2", 1.5), (), ()),
+        (SensorFreeze("B2M1", 1.7), (), ("B2M1",)),
+        (ParameterDrift("B1M2", "resistance", 1.2, 1.6, 0.4), (), ()))])
 def test_fast_path_matches_the_reference_with_faults(fault, dragged, runaway) -> None:
     _compare(forward(faults=(fault,)), dragged, runaway)
 
@@ -219,12 +219,12 @@ def test_the_symmetric_half_reproduces_the_whole_switch() -> None:
 
 
 def test_unsupported_systems_fall_back_to_the_reference_and_say_why() -> None:
-    cascade = build_controller(DESIGN, forward(1.2))
+    cascade = build_controller(DESIGN, forward(0.2))
     sampled = SampledCascade(cascade, 1e-3)
     system = SwitchSystem(DESIGN, sampled)
     with pytest.raises(NotSupportedError, match="SampledCascade"):
         FastPath(system)
-    result = simulate(DESIGN, sampled, 1.2, settings=FAST, system=system)
+    result = simulate(DESIGN, sampled, 0.2, settings=FAST, system=system)
     assert result.dataset.attrs["solver_path"] == "reference"
     assert "SampledCascade" in result.dataset.attrs["solver_fallback"]
 
