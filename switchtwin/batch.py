@@ -132,5 +132,7 @@ def run_batch(cases: Sequence[Case], settings: SolverSettings | None = None,
     processes = processes or os.cpu_count() or 1
     if processes == 1:
         return [summarise(case, settings) for case in cases]
+    # Chunks of several runs: fewer round trips, and a worker's cached switch is reused.
+    chunk = max(1, min(16, len(cases) // (4 * processes)))
     with ProcessPoolExecutor(max_workers=processes) as pool:
-        return list(pool.map(_worker, [(case, settings) for case in cases], chunksize=1))
+        return list(pool.map(_worker, [(case, settings) for case in cases], chunksize=chunk))

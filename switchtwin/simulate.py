@@ -110,7 +110,8 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
     """Turn a trajectory of ``system`` into a labelled :class:`Result`."""
     x = trajectory.states
     n = x.shape[0]
-    contact = system.interaction(x)
+    contact = (fast_path(system).interaction(x) if unsupported_reason(system) is None
+               else system.interaction(x))
     sensors = system.sensors(x)
     voltage = np.empty((n, system.layout.n_drives))
     friction = np.empty_like(voltage)

@@ -30,7 +30,7 @@ from switchtwin.control.cascade import CascadedPI
 from switchtwin.errors import InputError, SwitchtwinError, require_int_range, require_positive
 from switchtwin.fast import kernel
 from switchtwin.solve import ScheduledEvent, Segment, Trajectory
-from switchtwin.system import DriveMode, SwitchSystem
+from switchtwin.system import DriveMode, Interaction, SwitchSystem
 
 
 class NotSupportedError(SwitchtwinError):
@@ -40,7 +40,8 @@ class NotSupportedError(SwitchtwinError):
 @dataclass(frozen=True)
 class FastSettings:
     """Error control of the fast path: relative tolerance, a scale on the system's
-    absolute tolerances (:meth:`SwitchSystem.absolute_tolerance`), the largest
+    absolute tolerances (:meth:`SwitchSystem.absolute_tolerance`; see
+    :meth:`FastPath.tolerances`, with ``rate_factor``), the largest
     step [s], the first step of each segment [s], how many accepted steps W (the
     local Jacobians) is kept for, the most steps one segment may try (a guard
     against dynamics that switch faster than they can be resolved), and whether to
@@ -54,6 +55,7 @@ class FastSettings:
     jacobian_every: int = 1
     max_steps: int = 1_000_000
     symmetry: bool = True
+    rate_factor: float = 10.0
 
     def __post_init__(self) -> None:
         require_positive("solver.fast_rtol", self.rtol)
@@ -62,6 +64,7 @@ class FastSettings:
         require_positive("solver.fast_initial_step", self.initial_step, "s")
         require_int_range("solver.fast_jacobian_every", self.jacobian_every, 1, 1000)
         require_int_range("solver.fast_max_steps", self.max_steps, 1, 10**9)
+        require_positive("solver.fast_rate_factor", self.rate_factor)
 
 
 class FastPath:
@@ -167,15 +170,38 @@ class FastPath:
         kernel.mirror(x, self.system.layout.n_modes, self.system.layout.n_drives)
         return x
 
-    def relative_tolerance(self, rtol: float) -> NDArray:
-        """Per-state relative tolerances: ``rtol``, except 0 on the motor and cam angles,
-        whose error must be absolute (an angle's size says nothing of its accuracy)."""
+    def tolerances(self, settings: FastSettings) -> tuple[NDArray, NDArray]:
+        """Per-state (absolute, relative) tolerances of the error control.
+
+        Absolute: the system's (10 nm and 1 um/s at the bearer nodes, 1 uA, 1 urad at
+        the cam, ...) times ``atol_scale``.  Relative: ``rtol``, except none on the motor
+        and cam angles, whose error must be absolute (an angle's size says nothing of its
+        accuracy), and ``rate_factor`` times looser on the rails' modal velocities, which
+        are not what a run is judged by (measured: node displacements still within
+        0.005 mm of the reference; see the benchmarks).
+        """
         lay = self.system.layout
-        tolerance = np.full(lay.size, rtol)
-        block = tolerance[lay.drives].reshape(lay.n_drives, 5)
+        atol = self.system.absolute_tolerance(settings.atol_scale)
+        rtol = np.full(lay.size, settings.rtol)
+        block = rtol[lay.drives].reshape(lay.n_drives, 5)
         block[:, [MOTOR_ANGLE, CAM_ANGLE]] = 0.0
-        tolerance[lay.drives] = block.ravel()
-        return tolerance
+        rtol[lay.drives] = block.ravel()
+        for rail in (0, 1):
+            atol[lay.modal_rate(rail)] *= settings.rate_factor
+            rtol[lay.modal_rate(rail)] *= settings.rate_factor
+        return atol, rtol
+
+    def interaction(self, x: NDArray) -> Interaction:
+        """:meth:`SwitchSystem.interaction` of states ``x`` (n, N), compiled."""
+        states = np.ascontiguousarray(np.atleast_2d(x), dtype=float)
+        n, nb, nd = states.shape[0], self.system.layout.n_bearers, self.system.layout.n_drives
+        ports, pins = np.empty((n, 4, 2, nb)), np.empty((n, 5, nd))
+        nodes, hopper = np.empty((n, 3, 2, nb)), np.empty((n, 2, nb))
+        kernel.sample_outputs(states, self.shapes, self.drive, self.contact, ports, pins, nodes,
+                              hopper)
+        return Interaction(ports[:, 0], ports[:, 1], ports[:, 2], ports[:, 3], pins[:, 0],
+                           pins[:, 1], pins[:, 2], pins[:, 3], nodes[:, 0], hopper[:, 0],
+                           hopper[:, 1], pins[:, 4], nodes[:, 1], nodes[:, 2])
 
     # -- integration --------------------------------------------------------------
     def integrate(self, initial_state: NDArray, initial_mode: DriveMode, duration: float,
@@ -194,44 +220,49 @@ class FastPath:
         ordered = sorted(events, key=lambda e: e.time)
         grid = np.arange(0.0, duration + 0.5 * output_step, output_step)
         grid[-1] = min(grid[-1], duration)
-        atol = self.system.absolute_tolerance(settings.atol_scale)
-        rtol = self.relative_tolerance(settings.rtol)
+        atol, rtol = self.tolerances(settings)
         x = np.array(initial_state, dtype=float)
         mode = initial_mode
         stats = np.zeros(5)
-        times: list[NDArray] = []
-        states: list[NDArray] = []
-        segment_index: list[NDArray] = []
-        segments: list[Segment] = []
         boundaries = sorted({e.time for e in ordered} | {duration})
+        # One buffer for every sample: the grid, each segment's ends, both sides of events.
+        capacity = grid.size + 2 * len(boundaries) + 2
+        times, states = np.empty(capacity), np.empty((capacity, x.size))
+        segment_index = np.empty(capacity, dtype=int)
+        row = 0
+        segments: list[Segment] = []
         pending = list(ordered)
         start, label, step = 0.0, "start", settings.initial_step
         halves = 0
         clock = time.perf_counter()
+
+        def record(t: float, state: NDArray) -> None:
+            nonlocal row
+            times[row], states[row], segment_index[row] = t, state, len(segments)
+            row += 1
+
         while True:
+            applied = False
             while pending and pending[0].time <= start:
                 event = pending.pop(0)
                 mode, x = event.apply(mode, x)
-                label = event.label
-                if times and times[-1][-1] == start:
-                    times.append(np.array([start])), states.append(x[None, :].copy())
-                    segment_index.append(np.array([len(segments)]))
+                label, applied = event.label, True
             end = next((b for b in boundaries if b > start), None)
             if end is None:
                 break
-            local = grid[(grid > start) & (grid < end)]
-            out = np.empty((local.size, x.size))
             packed, drifts = self.pack_mode(mode)
             half = settings.symmetry and self.symmetric(x, packed, drifts)
             if half:
                 x = self.symmetrise(x)
             halves += half
-            first = x.copy()
+            if row == 0 or applied:
+                record(start, x)                 # the start, or the state after an event
+            local = grid[(grid > start) & (grid < end)]
             count, step = kernel.integrate_segment(
-                start, end, x, settings.initial_step, local, out, 0, rtol, atol,
-                settings.max_step, settings.jacobian_every, settings.max_steps, self.omega2,
-                self.damping, self.gravity, self.shapes, self.drive, self.contact,
-                self.control, self.steps, packed, drifts, stats, half)
+                start, end, x, settings.initial_step, local, states[row:row + local.size], 0,
+                rtol, atol, settings.max_step, settings.jacobian_every, settings.max_steps,
+                self.omega2, self.damping, self.gravity, self.shapes, self.drive,
+                self.contact, self.control, self.steps, packed, drifts, stats, half)
             if count == -2:
                 raise SwitchtwinError(
                     f"the fast path tried {settings.max_steps} steps in [{start:g}, {end:g}] s "
@@ -240,11 +271,10 @@ class FastPath:
             if count < 0 or not np.all(np.isfinite(x)):
                 raise SwitchtwinError(f"the fast path failed in [{start:g}, {end:g}] s "
                                       f"(step size fell below 1e-12 s)")
-            block_t = np.concatenate([[start], local, [end]])
-            block_x = np.vstack([first[None, :], out, x[None, :]])
-            skip = 0 if not times else 1
-            times.append(block_t[skip:]), states.append(block_x[skip:])
-            segment_index.append(np.full(block_t.size - skip, len(segments)))
+            times[row:row + local.size] = local
+            segment_index[row:row + local.size] = len(segments)
+            row += local.size
+            record(end, x)
             segments.append(Segment(start, end, mode, label))
             start = end
             if end >= duration:
@@ -255,8 +285,7 @@ class FastPath:
                       "njev": float(stats[kernel.JACOBIANS_]), "worst": float(stats[kernel.WORST_]),
                       "symmetric_segments": float(halves), "segments": float(len(segments)),
                       "wall_s": time.perf_counter() - clock}
-        return Trajectory(np.concatenate(times), np.vstack(states),
-                          np.concatenate(segment_index), segments, statistics)
+        return Trajectory(times[:row], states[:row], segment_index[:row], segments, statistics)
 
 
 def unsupported_reason(system: SwitchSystem) -> str | None:

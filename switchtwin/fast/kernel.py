@@ -531,6 +531,65 @@ def rhs(t, x, out, omega2, damping, gravity, shapes, drive, cp, ctl, steps, mode
         mirror(out, nm, nd)
 
 
+@njit(cache=True, error_model="numpy")
+def sample_outputs(states, shapes, drive, cp, ports, pins, nodes, bearers_out):
+    """Kinematics and forces of every sample (what :meth:`SwitchSystem.interaction`
+    gives, for labelling results), from states (n, N).
+
+    ports (n, 4, 2, nb): lateral, vertical, lateral rate, vertical rate per rail, bearer;
+    pins (n, 5, nd): pin y, pin z, pin force y, pin force z, load torque;
+    nodes (n, 3, 2, nb): deck force, node force y, node force z;
+    bearers_out (n, 2, nb): hopper force on rail A, y and z.
+    """
+    n_samples = states.shape[0]
+    nd = drive.shape[0]
+    nb = nd // 2
+    nm = (states.shape[1] - 8 * nd) // 4
+    drive_offset = 4 * nm
+    for row in range(n_samples):
+        x = states[row]
+        for rail in range(2):
+            for rate in range(2):
+                offset = (2 * rail + rate) * nm
+                for p in range(2 * nb):
+                    total = 0.0
+                    for k in range(nm):
+                        total += shapes[p, k] * x[offset + k]
+                    ports[row, 2 * rate + p // nb, rail, p % nb] = total
+        for b in range(nb):
+            for rail in range(2):
+                z, vz = ports[row, 1, rail, b], ports[row, 3, rail, b]
+                deck = unilateral(-z, -vz, cp[DECK_K_], cp[DECK_C_], cp[DECK_S_])
+                nodes[row, 0, rail, b] = deck
+                nodes[row, 1, rail, b] = 0.0
+                nodes[row, 2, rail, b] = deck
+            hy = (cp[HOP_K_] * (ports[row, 0, 1, b] - ports[row, 0, 0, b])
+                  + cp[HOP_C_] * (ports[row, 2, 1, b] - ports[row, 2, 0, b]))
+            hz = (cp[HOP_K_] * (ports[row, 1, 1, b] - ports[row, 1, 0, b])
+                  + cp[HOP_C_] * (ports[row, 3, 1, b] - ports[row, 3, 0, b]))
+            bearers_out[row, 0, b], bearers_out[row, 1, b] = hy, hz
+            nodes[row, 1, 0, b] += hy
+            nodes[row, 1, 1, b] -= hy
+            nodes[row, 2, 0, b] += hz
+            nodes[row, 2, 1, b] -= hz
+        for d in range(nd):
+            rail, b = d % 2, d // 2
+            theta = x[drive_offset + 5 * d + 3]
+            omega = x[drive_offset + 5 * d + 4]
+            r = drive[d, RADIUS_]
+            sn, cs = math.sin(theta), math.cos(theta)
+            pin_y, pin_z = r * (1.0 - cs), r * sn - cp[CLEAR_]
+            jy, jz = r * sn, r * cs
+            fy, fz = pin_force(pin_y - ports[row, 0, rail, b], pin_z - ports[row, 1, rail, b],
+                               jy * omega - ports[row, 2, rail, b],
+                               jz * omega - ports[row, 3, rail, b], cp)
+            pins[row, 0, d], pins[row, 1, d] = pin_y, pin_z
+            pins[row, 2, d], pins[row, 3, d] = fy, fz
+            pins[row, 4, d] = fy * jy + fz * jz
+            nodes[row, 1, rail, b] += fy
+            nodes[row, 2, rail, b] += fz
+
+
 # -- structured W and the solve of (I - mu W) z = b ----------------------------------------
 @njit(cache=True, error_model="numpy")
 def jacobian(t, x, shapes, drive, cp, ctl, steps, mode, drifts, work, bearer_jac, drive_jac,
@@ -725,11 +784,12 @@ def factor(mu, omega2, damping, shapes, bearer_jac, drive_jac, fac, flex, drive_
     for k in range(nm):
         fac[k] = 1.0 / (1.0 + mu * damping[k] + mu * mu * omega2[k])
     for p in range(2 * nb):
-        for q in range(2 * nb):
+        for q in range(p, 2 * nb):                 # symmetric
             total = 0.0
             for k in range(nm):
                 total += shapes[p, k] * fac[k] * shapes[q, k]
             flex[p, q] = mu * mu * total
+            flex[q, p] = flex[p, q]
     for d in range(0, nd, 2 if half else 1):
         for i in range(8):
             for j in range(8):
