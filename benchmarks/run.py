@@ -257,7 +257,8 @@ def main(argv: list[str]) -> int:
               f"{diff['final_throw_difference_mm']:.4f} mm")
         self_check = entry["reference_vs_tight"]
         print(f"{'':14s} reference 1e-5 vs 1e-7: cam "
-              f"{self_check['max_cam_angle_difference_deg']:.2g} deg, current {self_check['max_current_difference_A']:.2g} A, settling "
+              f"{self_check['max_cam_angle_difference_deg']:.2g} deg, current "
+              f"{self_check['max_current_difference_A']:.2g} A, settling "
               f"{self_check['settling_time_difference_s']:.2g} s")
 
     normal = load_scenario("normal")
