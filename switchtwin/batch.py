@@ -111,7 +111,7 @@ def _system(case: Case) -> SwitchSystem:
 def summarise(case: Case, settings: SolverSettings) -> Summary:
     """Run one case and keep its summary."""
     report = report_scenario(run_scenario(case.design, case.scenario, settings,
-                                          system=_system(case)))
+                                          system=_system(case), profiles=False))
     metrics = report.metrics
     drive = max(metrics.peak_current, key=metrics.peak_current.__getitem__)
     settling = max((s.settling_time for s in metrics.step.values()), default=float("nan"))

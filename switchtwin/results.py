@@ -87,11 +87,13 @@ class Result:
         selection: dict[str, int] = {}
         for dimension, label in (("drive", drive), ("bearer", bearer), ("rail", rail)):
             if label is not None:
-                labels = [str(v) for v in self.dataset[dimension].to_numpy()]
+                labels = [str(v) for v in self.dataset.variables[dimension].values]
                 if label not in labels:
                     raise InputError(dimension, label, f"one of {labels}")
                 selection[dimension] = labels.index(label)
-        variable = self[name].variable            # positional indexing: no index lookups
+        if name not in self.dataset.data_vars:
+            raise InputError("signal", name, f"one of {sorted(self.dataset.data_vars)}")
+        variable = self.dataset.variables[name]   # positional indexing: no index lookups
         extra = [d for d in variable.dims if d != "time" and d not in selection]
         if extra:
             chosen = {d: label for d, label in (("drive", drive), ("bearer", bearer),

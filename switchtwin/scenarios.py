@@ -206,17 +206,19 @@ def scenario_system(design: Design, scenario: Scenario, controller: str | None =
 
 def run_scenario(design: Design, scenario: Scenario, settings: SolverSettings | None = None,
                  controller: str | None = None, profile_times: tuple[float, ...] = (),
-                 system: SwitchSystem | None = None) -> ScenarioRun:
+                 system: SwitchSystem | None = None, profiles: bool = True) -> ScenarioRun:
     """Run ``scenario`` on ``design`` from static equilibrium.
 
-    ``system`` may pass the :func:`scenario_system` of an earlier run of the same
-    design, controller and commands (a batch does), so it is not rebuilt."""
+    ``profile_times`` [s]: when to keep rail deflection profiles (default: 7 across the
+    run; none with ``profiles=False``).  ``system`` may pass the :func:`scenario_system`
+    of an earlier run of the same design, controller and commands (a batch does), so it
+    is not rebuilt."""
     design = scenario_design(design, scenario)
     name = controller or scenario.controller or design.default_controller
     if system is None:
         system = SwitchSystem(design, build_controller(design, scenario, name))
     law = system.controller
-    times = profile_times or tuple(np.linspace(0.0, scenario.duration, 7))
+    times = (profile_times or tuple(np.linspace(0.0, scenario.duration, 7))) if profiles else ()
     result = simulate(design, law, scenario.duration, faults=scenario.all_faults(design),
                       profile_times=times, settings=settings or SolverSettings(),
                       system=system)
