@@ -305,7 +305,8 @@ def unsupported_reason(system: SwitchSystem) -> str | None:
 
 
 def compile_kernels() -> float:
-    """Compile (or load from the cache) every kernel on a tiny problem; seconds taken."""
+    """Compile (or load from Numba's on-disk cache) the kernels a run uses, on a tiny
+    problem; returns the seconds taken (a cold compile or a cache load)."""
     clock = time.perf_counter()
     nm, nb = 2, 1
     nd = 2 * nb
@@ -319,4 +320,7 @@ def compile_kernels() -> float:
                              np.full(n, 1e-3), np.ones(n), 1e-3, 1, 1000, np.ones(nm), np.ones(nm),
                              np.zeros(nm), np.ones((2 * nb, nm)), drive, contact, control,
                              np.zeros((1, 2)), mode, np.zeros((0, 5)), np.zeros(5), True)
+    kernel.sample_outputs(np.zeros((1, n)), np.ones((2 * nb, nm)), drive, contact,
+                          np.zeros((1, 4, 2, nb)), np.zeros((1, 5, nd)), np.zeros((1, 3, 2, nb)),
+                          np.zeros((1, 2, nb)))
     return time.perf_counter() - clock
