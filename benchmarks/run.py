@@ -25,7 +25,6 @@ Timings are wall-clock on a shared machine: medians, not minima, are reported.
 from __future__ import annotations
 
 import argparse
-import csv
 import dataclasses
 import json
 import os
@@ -179,26 +178,19 @@ def kernel_profile(design) -> dict[str, float]:
 
 
 def campaign(design, quick: bool, out: Path) -> dict:
-    from switchtwin.batch import fault_campaign, run_batch
+    from switchtwin.batch import failure_windows, fault_campaign, run_batch, write_table
 
     cases = fault_campaign(design)
     sample = cases[:: len(cases) // 100] if quick else cases
     start = time.perf_counter()
     rows = run_batch(sample, FAST)
     wall = time.perf_counter() - start
-    table = out.with_name("campaign.csv")
-    with table.open("w", newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(["run", "settling_time_s", "peak_current_A", "peak_current_drive",
-                         "throw_mm", "throw_completed", "passed"])
-        for row in rows:
-            writer.writerow([row.label, f"{row.settling_time:.4f}", f"{row.peak_current:.3f}",
-                             row.peak_current_drive, f"{row.throw_mm:.3f}",
-                             row.throw_completed, row.passed])
+    table = write_table(rows, out.with_name("campaign.csv"))
     completed = sum(r.throw_completed for r in rows)
     return {"runs": len(sample), "wall_s": wall, "processes": os.cpu_count(),
             "extrapolated_1000_runs_s": 1000 * wall / len(sample),
-            "throws_completed": completed, "table": str(table)}
+            "throws_completed": completed, "failure_windows_s": failure_windows(rows),
+            "table": str(table)}
 
 
 def main(argv: list[str]) -> int:

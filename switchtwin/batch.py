@@ -9,6 +9,7 @@ of (design, scenario) cases in worker processes and returns one summary row per 
 
 from __future__ import annotations
 
+import csv
 import dataclasses
 import hashlib
 import os
@@ -16,11 +17,13 @@ import pickle
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from switchtwin.casestudy import report_scenario
 from switchtwin.design import Design
+from switchtwin.errors import InputError, require_int_range
 from switchtwin.faults import PowerLoss
 from switchtwin.scenarios import (
     Scenario,
@@ -67,6 +70,11 @@ def fault_campaign(design: Design, fault_times: int = 100, perturbed: int = 100,
     """Single-motor and single-bearer power losses at ``fault_times`` times across the
     throw, and ``perturbed`` fault-free runs with motor and contact parameters scaled by
     factors uniform in [1 - spread, 1 + spread]."""
+    fault_times = require_int_range("campaign.fault_times", fault_times, 1, 100_000)
+    perturbed = require_int_range("campaign.perturbed", perturbed, 0, 100_000)
+    require_int_range("campaign.seed", seed, 0, 2**32 - 1)
+    if not 0.0 <= spread < 1.0:
+        raise InputError("campaign.spread", spread, "a fraction in [0, 1)")
     base = forward_throw()
     start, end = base.commands[0][0], base.commands[0][0] + design.controller().command_duration
     times = np.linspace(start, end, fault_times)
@@ -136,3 +144,52 @@ def run_batch(cases: Sequence[Case], settings: SolverSettings | None = None,
     chunk = max(1, min(16, len(cases) // (4 * processes)))
     with ProcessPoolExecutor(max_workers=processes) as pool:
         return list(pool.map(_worker, [(case, settings) for case in cases], chunksize=chunk))
+
+
+#: Columns of a campaign table.
+TABLE_COLUMNS = ("run", "settling_time_s", "peak_current_A", "peak_current_drive", "throw_mm",
+                 "throw_completed", "passed")
+
+
+def write_table(rows: Sequence[Summary], path: str | Path) -> Path:
+    """Write one CSV row per run (settling [s], peak current [A], throw [mm], ...),
+    atomically: a failed write leaves any earlier table as it was."""
+    from switchtwin.results import write_atomic
+
+    def write(name: str) -> None:
+        with open(name, "w", newline="") as handle:
+            writer = csv.writer(handle)
+            writer.writerow(TABLE_COLUMNS)
+            for row in rows:
+                writer.writerow([row.label, f"{row.settling_time:.4f}",
+                                 f"{row.peak_current:.3f}", row.peak_current_drive,
+                                 f"{row.throw_mm:.3f}", row.throw_completed, row.passed])
+
+    return write_atomic(Path(path), write)
+
+
+def failure_windows(rows: Sequence[Summary]) -> dict[str, list[tuple[float, float]]]:
+    """Per fault group ("B1M1+B1M2", ...), the fault-time windows [s] in which the throw
+    fails (from run labels "GROUP@TIMEs"); groups without failures are left out."""
+    groups: dict[str, list[tuple[float, bool]]] = {}
+    for row in rows:
+        if "@" in row.label:
+            group, moment = row.label.split("@")
+            groups.setdefault(group, []).append((float(moment.rstrip("s")),
+                                                 row.throw_completed))
+    windows: dict[str, list[tuple[float, float]]] = {}
+    for group, entries in groups.items():
+        entries.sort()
+        spans, start, last = [], None, None
+        for moment, completed in entries:
+            if not completed and start is None:
+                start = moment
+            if completed and start is not None:
+                spans.append((start, last))
+                start = None
+            last = moment
+        if start is not None:
+            spans.append((start, last))
+        if spans:
+            windows[group] = spans
+    return windows

@@ -20,6 +20,8 @@ Commands:
              source paper, write figures and results
   margins    stability margins of a drive's position loop (linearisation and a
              nonlinear frequency sweep), with Bode and Nichols charts
+  campaign   a fault campaign (every single-motor and single-bearer power loss at
+             many times, perturbed fault-free runs) on every core, one table row per run
   tune       design the cascaded PI gains (current, speed, position) and print
              them as the design file's [control] tables
   validate   FE-Rail validation against closed forms and the source paper
@@ -154,6 +156,43 @@ def _margins(arguments: argparse.Namespace) -> int:
     return 0
 
 
+def _campaign(arguments: argparse.Namespace) -> int:
+    import time
+
+    from switchtwin.batch import failure_windows, fault_campaign, run_batch, write_table
+    from switchtwin.design import load_design
+    from switchtwin.errors import require_int_range
+
+    design = load_design(arguments.design)
+    cases = fault_campaign(design, arguments.fault_times, arguments.perturbed,
+                           arguments.seed, arguments.spread)
+    processes = (None if arguments.processes is None else
+                 require_int_range("--processes", arguments.processes, 1, 256))
+    start = time.perf_counter()
+    rows = run_batch(cases, processes=processes)
+    wall = time.perf_counter() - start
+    table = write_table(rows, Path(arguments.out) / "campaign.csv")
+    completed = sum(r.throw_completed for r in rows)
+    worst = max(rows, key=lambda r: r.peak_current)
+    windows = failure_windows(rows)
+    data = {"runs": len(rows), "wall_s": wall, "throws_completed": completed,
+            "highest_peak_current": {"run": worst.label, "drive": worst.peak_current_drive,
+                                     "A": worst.peak_current},
+            "failure_windows_s": windows, "table": str(table)}
+    if arguments.json:
+        print(json.dumps(data, indent=2))
+        return 0
+    print(f"{len(rows)} runs in {wall:.1f} s: {completed} throws complete, "
+          f"{len(rows) - completed} do not")
+    print(f"highest peak current: {worst.peak_current:.2f} A ({worst.peak_current_drive}, "
+          f"run {worst.label})")
+    for group, spans in windows.items():
+        text = ", ".join(f"{a:.3f}-{b:.3f} s" if a != b else f"{a:.3f} s" for a, b in spans)
+        print(f"  {group} losing power at {text}: the throw does not complete")
+    print(f"Table written: {table}")
+    return 0
+
+
 def _tune(arguments: argparse.Namespace) -> int:
     from switchtwin.control.tuning import PRESETS, tune_cascade
     from switchtwin.design import load_design
@@ -221,6 +260,24 @@ def build_parser() -> argparse.ArgumentParser:
     margins.add_argument("--angle", type=float, default=90.0, help="operating cam angle [deg]")
     margins.add_argument("--no-sweep", action="store_true", help="skip the nonlinear sweep")
     margins.set_defaults(handler=_margins)
+
+    campaign = commands.add_parser(
+        "campaign", help="fault campaign: many runs of one design on every core",
+        description="Every single-motor and single-bearer power loss at --fault-times "
+        "times across the forward throw, plus --perturbed fault-free runs with motor and "
+        "contact parameters scaled by up to +-spread, on every core (fast path).  Writes "
+        "campaign.csv (settling time, peak current, throw per run) to --out.")
+    design_argument(campaign)
+    campaign.add_argument("--fault-times", type=int, default=100,
+                          help="fault times per motor and per bearer (default 100)")
+    campaign.add_argument("--perturbed", type=int, default=100,
+                          help="fault-free runs with perturbed parameters (default 100)")
+    campaign.add_argument("--spread", type=float, default=0.1,
+                          help="relative spread of the perturbations (default 0.1)")
+    campaign.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    campaign.add_argument("--processes", type=int, default=None,
+                          help="worker processes (default: every core)")
+    campaign.set_defaults(handler=_campaign)
 
     tune = commands.add_parser("tune", help="design the controller gains",
                                description="Design the cascaded PI gains loop by loop and "

@@ -2,12 +2,24 @@
 
 from __future__ import annotations
 
+import csv
 import dataclasses
 
 import numpy as np
+import pytest
 
-from switchtwin.batch import Case, fault_campaign, run_batch, summarise
+from switchtwin.batch import (
+    TABLE_COLUMNS,
+    Case,
+    Summary,
+    failure_windows,
+    fault_campaign,
+    run_batch,
+    summarise,
+)
+from switchtwin.cli import main
 from switchtwin.design import load_design
+from switchtwin.errors import InputError
 from switchtwin.simulate import SolverSettings
 
 DESIGN = load_design()
@@ -39,3 +51,33 @@ def test_parallel_batch_equals_serial() -> None:
         assert a.label == b.label
         assert np.isclose(a.peak_current, b.peak_current, rtol=1e-9)
     assert isinstance(short[0], Case)
+
+
+def test_failure_windows_group_consecutive_failed_fault_times() -> None:
+    def row(label: str, completed: bool) -> Summary:
+        return Summary(label, 1.4, 9.0, "B2M1", 133.0 if completed else 129.9, completed,
+                       completed)
+
+    rows = [row("B1M1+B1M2@1.000s", False), row("B1M1+B1M2@1.100s", False),
+            row("B1M1+B1M2@1.200s", True), row("B1M1+B1M2@2.500s", False),
+            row("B2M1@1.000s", True), row("perturbed-0", True)]
+    assert failure_windows(rows) == {"B1M1+B1M2": [(1.0, 1.1), (2.5, 2.5)]}
+
+
+def test_campaign_command_writes_its_table(tmp_path) -> None:
+    code = main(["campaign", "--fault-times", "1", "--perturbed", "1", "--processes", "1",
+                 "--out", str(tmp_path)])
+    assert code == 0
+    with (tmp_path / "campaign.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) == 10 and tuple(rows[0]) == TABLE_COLUMNS
+    assert {r["run"] for r in rows} >= {"B1M1@1.000s", "B1M1+B1M2@1.000s", "perturbed-0"}
+    for r in rows:
+        assert float(r["peak_current_A"]) > 0.0 and 0.0 < float(r["settling_time_s"]) < 4.0
+
+
+def test_campaign_rejects_bad_counts(capsys) -> None:
+    assert main(["campaign", "--fault-times", "0", "--out", "unused"]) == 2
+    assert "campaign.fault_times = 0" in capsys.readouterr().err
+    with pytest.raises(InputError, match="campaign.spread"):
+        fault_campaign(DESIGN, spread=1.5)
