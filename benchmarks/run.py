@@ -63,7 +63,7 @@ def timed(function, repeats: int, warm_up: bool = True):
 
 def solver_wall(run) -> float:
     """The integration's own wall time [s] (no set-up, no labelling)."""
-    return float(run.result.dataset.attrs["solver_wall_s"])
+    return float(run.result.attrs["solver_wall_s"])
 
 
 def accuracy(run, truth) -> dict[str, float]:
@@ -229,8 +229,8 @@ def main(argv: list[str]) -> int:
             "simulated_s": scenario.duration,
             "fast": {"integration_wall_s": integration, "run_wall_s": fast_wall,
                      "real_time_factor": scenario.duration / integration,
-                     "steps": fast.result.dataset.attrs["solver_steps"],
-                     "symmetric_segments": fast.result.dataset.attrs["solver_symmetric_segments"]},
+                     "steps": fast.result.attrs["solver_steps"],
+                     "symmetric_segments": fast.result.attrs["solver_symmetric_segments"]},
             "reference": {"integration_wall_s": reference_integration,
                           "run_wall_s": reference_wall,
                           "real_time_factor": scenario.duration / reference_integration},
@@ -266,7 +266,7 @@ def main(argv: list[str]) -> int:
         setup = time.perf_counter() - start
         wall, run = timed(lambda d=sized, s=system: solver_wall(
             run_scenario(d, forward, FAST, system=s)), repeats)
-        steps = run_scenario(sized, forward, FAST, system=system).result.dataset.attrs[
+        steps = run_scenario(sized, forward, FAST, system=system).result.attrs[
             "solver_steps"]
         output["scaling"]["elements"][count] = {"setup_s": setup, "integration_s": run,
                                                 "modes_per_rail": system.rail.n_modes,
@@ -279,7 +279,7 @@ def main(argv: list[str]) -> int:
         system = scenario_system(many, forward)
         _, wall = timed(lambda d=many, s=system: solver_wall(
             run_scenario(d, forward, FAST, system=s)), repeats)
-        steps = run_scenario(many, forward, FAST, system=system).result.dataset.attrs[
+        steps = run_scenario(many, forward, FAST, system=system).result.attrs[
             "solver_steps"]
         output["scaling"]["bearers"][count] = {"integration_s": wall, "steps": steps,
                                                "per_step_us": 1e6 * wall / steps,

@@ -64,8 +64,8 @@ def run_figure(result: Result, title: str = "") -> Figure:
         axis.legend(fontsize=7, ncol=3)
     for axis in axes[1]:
         axis.set_xlabel("time [s]")
-    figure.suptitle(title or f"{result.dataset.attrs.get('design', '')}: "
-                    f"faults {result.dataset.attrs.get('faults', 'none')}")
+    figure.suptitle(title or f"{result.attrs.get('design', '')}: "
+                    f"faults {result.attrs.get('faults', 'none')}")
     return figure
 
 

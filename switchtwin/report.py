@@ -189,7 +189,7 @@ def render_case_study(study) -> str:
 
 def solver_summary(run) -> str:
     """Which path integrated a run, its wall time and the real-time factor."""
-    attrs = run.result.dataset.attrs
+    attrs = run.result.attrs
     wall = float(attrs.get("solver_wall_s", float("nan")))
     text = (f"{attrs.get('solver_path', 'reference')} path, {1e3 * wall:.0f} ms wall for "
             f"{run.scenario.duration:g} s simulated ({run.scenario.duration / wall:.0f}x real "
@@ -221,7 +221,7 @@ def case_study_to_dict(study) -> dict[str, Any]:
     data["scenarios"] = [{
         "name": r.run.scenario.name, "brake": r.run.design.brake, "controller": r.run.controller,
         "solver": {key[len("solver_"):]: value for key, value in
-                   r.run.result.dataset.attrs.items() if key.startswith("solver_")},
+                   r.run.result.attrs.items() if key.startswith("solver_")},
         "passed": r.passed, "throw_completed": r.throw_completed, "outcome": r.outcome,
         "requirements": [dataclasses.asdict(q) for q in r.requirements],
         "peak_current_A": r.metrics.peak_current,

@@ -58,23 +58,65 @@ HOPPER_SIGNALS = (
 
 
 class Result:
-    """The labelled result of one run (see the module docstring)."""
+    """The labelled result of one run (see the module docstring).
+
+    Made from a dataset, or lazily (:meth:`from_arrays`): then the signals are plain
+    arrays and the ``xarray.Dataset`` is assembled only when something asks for it
+    (a batch that only reads a few signals never pays for it)."""
 
     def __init__(self, dataset: xr.Dataset) -> None:
-        self.dataset = dataset
+        self._dataset: xr.Dataset | None = dataset
+        self._builder: Callable[[dict[str, Any]], xr.Dataset] | None = None
+        self._arrays: dict[str, tuple[tuple[str, ...], NDArray]] = {}
+        self._labels: dict[str, list[str]] = {}
+        self._time: NDArray | None = None
+        self._attrs: dict[str, Any] = {}
+
+    @classmethod
+    def from_arrays(cls, time: NDArray, labels: dict[str, list[str]],
+                    arrays: dict[str, tuple[tuple[str, ...], NDArray]],
+                    attrs: dict[str, Any],
+                    builder: Callable[[dict[str, Any]], xr.Dataset]) -> Result:
+        """A result over ``arrays`` (name -> (dims, values)) whose dataset ``builder``
+        (called with the attributes) makes on first use."""
+        result = cls.__new__(cls)
+        result._dataset, result._builder = None, builder
+        result._arrays, result._labels, result._time = arrays, labels, time
+        result._attrs = dict(attrs)
+        return result
+
+    @property
+    def dataset(self) -> xr.Dataset:
+        """The labelled ``xarray.Dataset``."""
+        if self._dataset is None:
+            self._dataset = self._builder(self._attrs)
+            self._attrs = self._dataset.attrs
+        return self._dataset
+
+    @property
+    def attrs(self) -> dict[str, Any]:
+        """The run's attributes (design, faults, solver statistics, ...)."""
+        return self._attrs if self._dataset is None else self._dataset.attrs
 
     @property
     def time(self) -> NDArray:
         """Sample times [s]."""
+        if self._dataset is None:
+            return self._time
         return self.dataset["time"].to_numpy()
+
+    def _label_list(self, dimension: str) -> list[str]:
+        if self._dataset is None:
+            return list(self._labels[dimension])
+        return [str(v) for v in self.dataset.variables[dimension].values]
 
     @property
     def drives(self) -> list[str]:
-        return [str(d) for d in self.dataset["drive"].to_numpy()]
+        return self._label_list("drive")
 
     @property
     def bearers(self) -> list[str]:
-        return [str(b) for b in self.dataset["bearer"].to_numpy()]
+        return self._label_list("bearer")
 
     def __getitem__(self, name: str) -> xr.DataArray:
         if name not in self.dataset:
@@ -87,20 +129,24 @@ class Result:
         selection: dict[str, int] = {}
         for dimension, label in (("drive", drive), ("bearer", bearer), ("rail", rail)):
             if label is not None:
-                labels = [str(v) for v in self.dataset.variables[dimension].values]
+                labels = self._label_list(dimension)
                 if label not in labels:
                     raise InputError(dimension, label, f"one of {labels}")
                 selection[dimension] = labels.index(label)
-        if name not in self.dataset.data_vars:
-            raise InputError("signal", name, f"one of {sorted(self.dataset.data_vars)}")
-        variable = self.dataset.variables[name]   # positional indexing: no index lookups
-        extra = [d for d in variable.dims if d != "time" and d not in selection]
+        if self._dataset is None and name in self._arrays:
+            dims, values = self._arrays[name]
+        else:
+            if name not in self.dataset.data_vars:
+                raise InputError("signal", name, f"one of {sorted(self.dataset.data_vars)}")
+            variable = self.dataset.variables[name]   # positional: no index lookups
+            dims, values = variable.dims, variable.values
+        extra = [d for d in dims if d != "time" and d not in selection]
         if extra:
             chosen = {d: label for d, label in (("drive", drive), ("bearer", bearer),
                                                ("rail", rail)) if label is not None}
             raise InputError(f"{name} selection", chosen, f"a choice of {extra} as well")
-        index = tuple(slice(None) if d == "time" else selection[d] for d in variable.dims)
-        return np.asarray(variable.values[index])
+        index = tuple(slice(None) if d == "time" else selection[d] for d in dims)
+        return np.asarray(values[index])
 
     def unit(self, name: str) -> str:
         """The unit of a signal."""

@@ -222,5 +222,5 @@ def run_scenario(design: Design, scenario: Scenario, settings: SolverSettings | 
     result = simulate(design, law, scenario.duration, faults=scenario.all_faults(design),
                       profile_times=times, settings=settings or SolverSettings(),
                       system=system)
-    result.dataset.attrs.update(scenario=scenario.name, controller=name)
+    result.attrs.update(scenario=scenario.name, controller=name)
     return ScenarioRun(scenario, design, name, result)

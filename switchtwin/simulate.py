@@ -90,9 +90,9 @@ def simulate(design: Design, controller: Controller, duration: float,
         raise
     result = label(system, trajectory, profile_times, faults)
     used = "fast" if settings.path == "fast" and fallback is None else "reference"
-    result.dataset.attrs["solver_path"] = used
+    result.attrs["solver_path"] = used
     if fallback:
-        result.dataset.attrs["solver_fallback"] = f"reference path used: {fallback}"
+        result.attrs["solver_fallback"] = f"reference path used: {fallback}"
     return result
 
 
@@ -147,12 +147,20 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
                               for s in trajectory.segments if s.label != "controller sample"),
         **{f"solver_{key}": value for key, value in trajectory.statistics.items()},
     }
-    dataset = build_dataset(trajectory.time, list(system.drive_names),
-                            [b.name for b in design.bearers], per_drive, per_node,
-                            per_bearer, attributes)
-    if profile_times:
-        dataset = dataset.merge(_profiles(system, trajectory, profile_times))
-    return Result(dataset)
+    drives, bearers = list(system.drive_names), [b.name for b in design.bearers]
+
+    def build(attrs: dict) -> xr.Dataset:
+        dataset = build_dataset(trajectory.time, drives, bearers, per_drive, per_node,
+                                per_bearer, attrs)
+        if profile_times:
+            dataset = dataset.merge(_profiles(system, trajectory, profile_times))
+        return dataset
+
+    arrays = {**{name: (("time", "drive"), values) for name, values in per_drive.items()},
+              **{name: (("time", "rail", "bearer"), values) for name, values in per_node.items()},
+              **{name: (("time", "bearer"), values) for name, values in per_bearer.items()}}
+    return Result.from_arrays(trajectory.time, {"drive": drives, "bearer": bearers,
+                                                "rail": ["A", "B"]}, arrays, attributes, build)
 
 
 def _profiles(system: SwitchSystem, trajectory: Trajectory,

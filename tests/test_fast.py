@@ -170,8 +170,8 @@ def _compare(scenario, dragged: tuple[str, ...] = (), runaway: tuple[str, ...] =
     """
     fast = run_scenario(DESIGN, scenario, FAST)
     reference = run_scenario(DESIGN, scenario, REFERENCE)
-    assert fast.result.dataset.attrs["solver_path"] == "fast"
-    assert reference.result.dataset.attrs["solver_path"] == "reference"
+    assert fast.result.attrs["solver_path"] == "fast"
+    assert reference.result.attrs["solver_path"] == "reference"
     np.testing.assert_array_equal(fast.result.time, reference.result.time)
     for drive in fast.result.drives:
         angle_limit = np.deg2rad(2 * CAM_ANGLE_DEG if drive in dragged else CAM_ANGLE_DEG)
@@ -220,17 +220,19 @@ def test_the_symmetric_half_reproduces_the_whole_switch() -> None:
     the whole switch's run; a single-motor fault breaks the symmetry from its time.
 
     The whole switch's round-off can flip a step-size decision, after which the two runs
-    take different steps: they then agree to the error control's accuracy (held here to
-    a tenth of the acceptance tolerances), not to round-off."""
-    whole = dataclasses.replace(FAST, fast=FastSettings(symmetry=False))
+    take different steps and agree only to the error control's accuracy: so both run at
+    tight tolerances here (rtol 1e-5), and must agree to 1e-4 deg and 1e-3 A."""
+    tight = FastSettings(rtol=1e-5, atol_scale=1.0)
+    halved = dataclasses.replace(FAST, fast=tight)
+    whole = dataclasses.replace(FAST, fast=dataclasses.replace(tight, symmetry=False))
     for scenario, symmetric in ((forward(), 1), (forward(faults=(PowerLoss(("B1M1",), 1.8),)),
                                                   1)):
-        half = run_scenario(DESIGN, scenario, FAST).result
+        half = run_scenario(DESIGN, scenario, halved).result
         full = run_scenario(DESIGN, scenario, whole).result
         assert half.dataset.attrs["solver_symmetric_segments"] == symmetric
         assert full.dataset.attrs["solver_symmetric_segments"] == 0
-        for name, unit in (("cam_angle", np.deg2rad(0.1 * CAM_ANGLE_DEG)),
-                           ("current", 0.1 * CURRENT_A), ("lateral", 1e-6)):
+        for name, unit in (("cam_angle", np.deg2rad(1e-4)), ("current", 1e-3),
+                           ("lateral", 1e-7)):
             difference = np.abs(half[name].to_numpy() - full[name].to_numpy()).max()
             assert difference <= unit, (name, difference)
     rails = half["lateral"].to_numpy()
@@ -244,8 +246,8 @@ def test_unsupported_systems_fall_back_to_the_reference_and_say_why() -> None:
     with pytest.raises(NotSupportedError, match="SampledCascade"):
         FastPath(system)
     result = simulate(DESIGN, sampled, 0.2, settings=FAST, system=system)
-    assert result.dataset.attrs["solver_path"] == "reference"
-    assert "SampledCascade" in result.dataset.attrs["solver_fallback"]
+    assert result.attrs["solver_path"] == "reference"
+    assert "SampledCascade" in result.attrs["solver_fallback"]
 
 
 def test_the_packed_fast_path_belongs_to_its_controller(system) -> None:

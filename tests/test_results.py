@@ -74,3 +74,22 @@ def test_failed_write_leaves_no_file(result, tmp_path) -> None:
         broken.to_csv(target)
     assert target.read_text() == "previous contents"
     assert [p.name for p in tmp_path.iterdir()] == ["run.csv"]
+
+
+def test_a_lazy_result_reads_the_same_before_and_after_its_dataset_is_built() -> None:
+    voltage = VoltageProfile(lambda t: np.array([30.0, 30.0, 20.0, 20.0, 10.0, 10.0]))
+    lazy = simulate(load_design(), voltage, 0.05, settings=SolverSettings(output_step=5e-3))
+    assert lazy._dataset is None                     # nothing assembled yet
+    before = {(name, key): lazy.signal(name, **{dim: key})
+              for name, dim, key in (("current", "drive", "B2M1"),
+                                     ("hopper_force_lateral", "bearer", "B3"))}
+    before["lateral"] = lazy.signal("lateral", bearer="B1", rail="B")
+    lazy.attrs["note"] = "kept"
+    dataset = lazy.dataset                           # built on first use
+    assert dataset.attrs["note"] == "kept" and lazy.attrs is dataset.attrs
+    for (name, key), values in ((k, v) for k, v in before.items() if isinstance(k, tuple)):
+        dim = "drive" if name == "current" else "bearer"
+        np.testing.assert_array_equal(values, lazy.signal(name, **{dim: key}))
+        np.testing.assert_array_equal(values, dataset[name].sel({dim: key}).to_numpy())
+    np.testing.assert_array_equal(before["lateral"],
+                                  dataset["lateral"].sel(bearer="B1", rail="B").to_numpy())

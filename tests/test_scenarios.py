@@ -105,7 +105,7 @@ def test_frozen_sensor_misleads_its_loop(normal) -> None:
     healthy = on_grid(normal, "cam_angle", "B3M1", late)
     assert np.abs(real - healthy).max() > 0.05
     assert time[-1] == pytest.approx(2.4)
-    assert run.result.dataset.attrs["faults"].startswith("B3M1 angle sensor freezes")
+    assert run.result.attrs["faults"].startswith("B3M1 angle sensor freezes")
 
 
 def test_resistance_drift_is_compensated_by_a_higher_voltage(normal) -> None:

@@ -52,7 +52,7 @@ class FastSettings:
     atol_scale: float = 50.0
     max_step: float = 0.05
     initial_step: float = 1e-5
-    jacobian_every: int = 1
+    jacobian_every: int = 3
     max_steps: int = 1_000_000
     symmetry: bool = True
     rate_factor: float = 10.0
