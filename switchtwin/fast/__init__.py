@@ -164,6 +164,14 @@ class FastPath:
         return ([x[:2 * lay.n_modes], drives[0::2], control[:, 0::2]],
                 [x[2 * lay.n_modes:4 * lay.n_modes], drives[1::2], control[:, 1::2]])
 
+    def _limiting(self, counts: NDArray, top: int = 3) -> str:
+        """The states whose error estimate limited the most accepted steps."""
+        names = self.system.layout.names(self.system.drive_names)
+        order = np.argsort(counts)[::-1][:top]
+        total = max(counts.sum(), 1.0)
+        return ", ".join(f"{names[i]} {100 * counts[i] / total:.0f} %" for i in order
+                         if counts[i] > 0)
+
     def symmetrise(self, x: NDArray) -> NDArray:
         """``x`` with rail B set to rail A and each M2 drive to its M1, exactly."""
         x = x.copy()
@@ -223,7 +231,7 @@ class FastPath:
         atol, rtol = self.tolerances(settings)
         x = np.array(initial_state, dtype=float)
         mode = initial_mode
-        stats = np.zeros(5)
+        stats = np.zeros(5 + x.size)     # counters, then steps limited per state
         boundaries = sorted({e.time for e in ordered} | {duration})
         # One buffer for every sample: the grid, each segment's ends, both sides of events.
         capacity = grid.size + 2 * len(boundaries) + 2
@@ -282,7 +290,8 @@ class FastPath:
         statistics = {"steps": float(stats[kernel.STEPS_]),
                       "rejected": float(stats[kernel.REJECTED_]),
                       "nfev": float(stats[kernel.RHS_]),
-                      "njev": float(stats[kernel.JACOBIANS_]), "worst": float(stats[kernel.WORST_]),
+                      "njev": float(stats[kernel.JACOBIANS_]),
+                      "limiting_states": self._limiting(stats[5:]),
                       "symmetric_segments": float(halves), "segments": float(len(segments)),
                       "wall_s": time.perf_counter() - clock}
         return Trajectory(times[:row], states[:row], segment_index[:row], segments, statistics)

@@ -962,7 +962,8 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
     Jacobians and df/dt) is refreshed every ``jacobian_every`` accepted steps and
     after a rejected step; (I - gamma h W) is refactored only when W or h changes,
     and h is kept when it would grow by less than 20 %.  ``stats`` accumulates
-    steps, rejections, rhs and Jacobian evaluations.
+    steps, rejections, rhs and Jacobian evaluations, the state that set the last error
+    estimate, and (if it has 5 + N entries) how many accepted steps each state limited.
     """
     n = y.size
     nm = omega2.size
