@@ -174,6 +174,8 @@ def kernel_profile(design) -> dict[str, float]:
                 loop(part, count, *arguments, half)
                 walls.append((time.perf_counter() - start) / count * 1e6)
             profile[f"{name}{'_half' if half else ''}_us"] = statistics.median(walls)
+    run = run_scenario(design, normal, FAST, system=system)
+    profile["normal_limiting_states"] = run.result.attrs["solver_limiting_states"]
     return profile
 
 
@@ -295,8 +297,12 @@ def main(argv: list[str]) -> int:
         system = scenario_system(design, scenario)
         _, wall = timed(lambda s=scenario, sy=system: solver_wall(
             run_scenario(design, s, FAST, system=sy)), repeats)
-        output["scaling"]["simulated_time"][6.0 * trips] = wall
-        print(f"  simulated {6.0 * trips:4.1f} s ({trips} round trips): {1e3 * wall:6.1f} ms")
+        steps = run_scenario(design, scenario, FAST, system=system).result.attrs[
+            "solver_steps"]
+        output["scaling"]["simulated_time"][6.0 * trips] = {"integration_s": wall,
+                                                            "steps": steps}
+        print(f"  simulated {6.0 * trips:4.1f} s ({trips} round trips): {1e3 * wall:6.1f} ms, "
+              f"{steps:.0f} steps")
 
     output["campaign"] = campaign(design, arguments.quick, out)
     c = output["campaign"]
@@ -309,7 +315,9 @@ def main(argv: list[str]) -> int:
     output["profile"]["normal_us_per_step"] = (
         1e6 * output["scenarios"]["normal"]["fast"]["integration_wall_s"] / normal_steps)
     print("kernel profile [us per call]: " + ", ".join(
-        f"{k[:-3]} {v:.2f}" for k, v in output["profile"].items()))
+        f"{k[:-3]} {v:.2f}" for k, v in output["profile"].items() if k.endswith("_us")))
+    print(f"normal: {output['profile']['normal_us_per_step']:.1f} us per step; steps limited "
+          f"by {output['profile']['normal_limiting_states']}")
     out.write_text(json.dumps(output, indent=2, default=float))
     print(f"written: {out}")
     return 0

@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from switchtwin.actuation.contact import PaperLaw, PinInSlot
-from switchtwin.actuation.drive import CAM_ANGLE, MOTOR_ANGLE
+from switchtwin.actuation.drive import CAM_ANGLE, CURRENT, MOTOR_ANGLE
 from switchtwin.control.cascade import CascadedPI
 from switchtwin.errors import InputError, SwitchtwinError, require_int_range, require_positive
 from switchtwin.fast import kernel
@@ -41,7 +41,7 @@ class NotSupportedError(SwitchtwinError):
 class FastSettings:
     """Error control of the fast path: relative tolerance, a scale on the system's
     absolute tolerances (:meth:`SwitchSystem.absolute_tolerance`; see
-    :meth:`FastPath.tolerances`, with ``rate_factor``), the largest
+    :meth:`FastPath.tolerances`, with ``rate_factor`` and ``current_factor``), the largest
     step [s], the first step of each segment [s], how many accepted steps W (the
     local Jacobians) is kept for, the most steps one segment may try (a guard
     against dynamics that switch faster than they can be resolved), and whether to
@@ -56,6 +56,7 @@ class FastSettings:
     max_steps: int = 1_000_000
     symmetry: bool = True
     rate_factor: float = 10.0
+    current_factor: float = 10.0
 
     def __post_init__(self) -> None:
         require_positive("solver.fast_rtol", self.rtol)
@@ -65,6 +66,7 @@ class FastSettings:
         require_int_range("solver.fast_jacobian_every", self.jacobian_every, 1, 1000)
         require_int_range("solver.fast_max_steps", self.max_steps, 1, 10**9)
         require_positive("solver.fast_rate_factor", self.rate_factor)
+        require_positive("solver.fast_current_factor", self.current_factor)
 
 
 class FastPath:
@@ -115,6 +117,9 @@ class FastPath:
                       cascade.command.duration, cascade.command.initial)
         self.control = control
         self.steps = np.array(cascade.command.steps, dtype=float).reshape(-1, 2)
+        #: Where the command's moves start and end: every step ends there.
+        self.stops = np.unique(np.concatenate([self.steps[:, 0],
+                                               self.steps[:, 0] + cascade.command.duration]))
 
     # -- packing ------------------------------------------------------------------
     def pack_mode(self, mode: DriveMode) -> tuple[NDArray, NDArray]:
@@ -182,11 +187,15 @@ class FastPath:
         """Per-state (absolute, relative) tolerances of the error control.
 
         Absolute: the system's (10 nm and 1 um/s at the bearer nodes, 1 uA, 1 urad at
-        the cam, ...) times ``atol_scale``.  Relative: ``rtol``, except none on the motor
-        and cam angles, whose error must be absolute (an angle's size says nothing of its
-        accuracy), and ``rate_factor`` times looser on the rails' modal velocities, which
-        are not what a run is judged by (measured: node displacements still within
-        0.005 mm of the reference; see the benchmarks).
+        the cam, ...) times ``atol_scale``, and ``current_factor`` times that on the
+        currents (5e-4 A by default: a current's error does not accumulate, and 1e-4 of
+        a 5-A current is what its relative tolerance asks anyway).  Relative: ``rtol``,
+        except none on the motor and cam angles, whose error must be absolute (an
+        angle's size says nothing of its accuracy), and ``rate_factor`` times looser on
+        the rails' modal velocities, which are not what a run is judged by (measured:
+        node displacements still within 0.005 mm of the reference).  The price of both
+        factors is measured in the benchmarks; ``rate_factor=1`` halves the largest
+        current difference of ``single-bearer`` (0.048 -> 0.024 A) for 43 % more steps.
         """
         lay = self.system.layout
         atol = self.system.absolute_tolerance(settings.atol_scale)
@@ -197,6 +206,9 @@ class FastPath:
         for rail in (0, 1):
             atol[lay.modal_rate(rail)] *= settings.rate_factor
             rtol[lay.modal_rate(rail)] *= settings.rate_factor
+        block = atol[lay.drives].reshape(lay.n_drives, 5)
+        block[:, CURRENT] *= settings.current_factor
+        atol[lay.drives] = block.ravel()
         return atol, rtol
 
     def interaction(self, x: NDArray) -> Interaction:
@@ -270,7 +282,8 @@ class FastPath:
                 start, end, x, settings.initial_step, local, states[row:row + local.size], 0,
                 rtol, atol, settings.max_step, settings.jacobian_every, settings.max_steps,
                 self.omega2, self.damping, self.gravity, self.shapes, self.drive,
-                self.contact, self.control, self.steps, packed, drifts, stats, half)
+                self.contact, self.control, self.steps, packed, drifts, stats, half,
+                self.stops)
             if count == -2:
                 raise SwitchtwinError(
                     f"the fast path tried {settings.max_steps} steps in [{start:g}, {end:g}] s "
@@ -328,7 +341,8 @@ def compile_kernels() -> float:
     kernel.integrate_segment(0.0, 1e-3, np.zeros(n), 1e-4, np.zeros(0), np.zeros((0, n)), 0,
                              np.full(n, 1e-3), np.ones(n), 1e-3, 1, 1000, np.ones(nm), np.ones(nm),
                              np.zeros(nm), np.ones((2 * nb, nm)), drive, contact, control,
-                             np.zeros((1, 2)), mode, np.zeros((0, 5)), np.zeros(5), True)
+                             np.zeros((1, 2)), mode, np.zeros((0, 5)), np.zeros(5), True,
+                             np.zeros(1))
     kernel.sample_outputs(np.zeros((1, n)), np.ones((2 * nb, nm)), drive, contact,
                           np.zeros((1, 4, 2, nb)), np.zeros((1, 5, nd)), np.zeros((1, 3, 2, nb)),
                           np.zeros((1, 2, nb)))

@@ -951,10 +951,12 @@ def time_derivative(t, y, f0, f_t, shapes, drive, ctl, steps, mode, drifts, work
 @njit(cache=True, error_model="numpy")
 def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, max_step,
                       jacobian_every, max_steps, omega2, damping, gravity, shapes, drive, cp,
-                      ctl, steps, mode, drifts, stats, half):
+                      ctl, steps, mode, drifts, stats, half, stops):
     """Integrate from ``t0`` to ``t1`` in place on ``y``, starting with step ``h``.
 
     ``half`` integrates a symmetric state on its symmetric half (see :func:`rhs`).
+    ``stops`` (sorted) are times a step must end at: where the command starts or
+    ends a move, so that no step (nor its dense output) straddles the onset.
     Writes the state at every ``out_times[i]`` in (t0, t1) (Hermite-cubic dense
     output) into ``out_states[i]``, starting at index ``n_out``; returns (next index,
     last accepted step), or (-1, h) if the step fell below 1e-12 s, (-2, t) if more
@@ -1007,14 +1009,20 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
     age = 0
     index = n_out
     tried = 0
+    stop = 0
     while t1 - t > 1e-12 * max(1.0, abs(t1)):
         tried += 1
         if tried > max_steps:
             return -2, t
         h = min(h, max_step)
-        last = t + h >= t1 - 1e-12 * max(1.0, abs(t1))
+        while stop < stops.size and stops[stop] <= t + 1e-12 * max(1.0, abs(t)):
+            stop += 1
+        target = t1
+        if stop < stops.size and stops[stop] < t1:
+            target = stops[stop]
+        last = t + h >= target - 1e-12 * max(1.0, abs(target))
         if last:
-            h = t1 - t
+            h = target - t
         mu = GAMMA * h
         if mu != factored_mu:
             factor(mu, omega2, damping, shapes, bearer_jac, drive_jac, fac, flex, drive_lu,
@@ -1069,7 +1077,7 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
         stats[STEPS_] += 1
         if stats.size > 5 + worst:
             stats[5 + worst] += 1
-        t_new = t1 if last else t + h
+        t_new = target if last else t + h
         rhs(t_new, y_new, f1, omega2, damping, gravity, shapes, drive, cp, ctl, steps, mode,
             drifts, work, forces, torques, half)
         stats[RHS_] += 1
