@@ -1,8 +1,13 @@
 """Time integration.  Knows nothing of rails or motors: it integrates systems.
 
-So far: the Newmark average-acceleration scheme for linear second-order
-systems ``M u'' + D u' + K u = f(t)``.  It is unconditionally stable and adds
-no numerical damping; its period error is about ``(omega dt)^2 / 12``.
+- :func:`newmark_linear`: the Newmark average-acceleration scheme for linear
+  second-order systems ``M u'' + D u' + K u = f(t)`` (the rail alone).  It is
+  unconditionally stable and adds no numerical damping; its period error is
+  about ``(omega dt)^2 / 12``.
+- :func:`integrate`: the reference path for hybrid systems (continuous
+  dynamics plus scheduled events), an error-controlled SciPy solver restarted
+  at every event.  The compiled fast path for the switch, with the same
+  contract, is :mod:`switchtwin.fast`.
 """
 
 from __future__ import annotations
