@@ -140,7 +140,7 @@ def kernel_profile(design) -> dict[str, float]:
         fac, flex = np.zeros(nm), np.zeros((2 * nb, 2 * nb))
         dlu, dpiv, dw = np.zeros((nd, 8, 8)), np.zeros((nd, 8), dtype=np.int64), np.zeros((nd, 8))
         pm, pn = np.zeros((nb, 4, 4)), np.zeros((nb, 4, 4))
-        pa, ppiv = np.zeros((4 * nb, 4 * nb)), np.zeros(4 * nb, dtype=np.int64)
+        pa, ppiv = np.zeros((1, 4 * nb, 4 * nb)), np.zeros((1, 4 * nb), dtype=np.int64)
         sw = np.zeros((4, 8 * nd))
         kernel.jacobian(1.7, x, shapes, drive, cp, ctl, steps, mode, drifts, work, bj, dj, grad,
                         pin, half)

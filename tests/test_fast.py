@@ -142,8 +142,8 @@ def test_structured_w_is_the_full_jacobian(system, states) -> None:
                         drive_jac, np.zeros((4, 8)), np.zeros((2, 4)), False)
         factors = (np.zeros(nm), np.zeros((2 * nb, 2 * nb)), np.zeros((nd, 8, 8)),
                    np.zeros((nd, 8), dtype=np.int64), np.zeros((nd, 8)), np.zeros((nb, 4, 4)),
-                   np.zeros((nb, 4, 4)), np.zeros((4 * nb, 4 * nb)),
-                   np.zeros(4 * nb, dtype=np.int64))
+                   np.zeros((nb, 4, 4)), np.zeros((1, 4 * nb, 4 * nb)),
+                   np.zeros((1, 4 * nb), dtype=np.int64))
         kernel.factor(mu, fast.omega2, fast.damping, fast.shapes, bearer_jac, drive_jac,
                       *factors, False)
         inverse = np.empty((n, n))

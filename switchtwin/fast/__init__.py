@@ -243,7 +243,7 @@ class FastPath:
         atol, rtol = self.tolerances(settings)
         x = np.array(initial_state, dtype=float)
         mode = initial_mode
-        stats = np.zeros(5 + x.size)     # counters, then steps limited per state
+        stats = np.zeros(kernel.LIMITED_ + x.size)   # counters, then steps limited per state
         boundaries = sorted({e.time for e in ordered} | {duration})
         # One buffer for every sample: the grid, each segment's ends, both sides of events.
         capacity = grid.size + 2 * len(boundaries) + 2
@@ -304,7 +304,7 @@ class FastPath:
                       "rejected": float(stats[kernel.REJECTED_]),
                       "nfev": float(stats[kernel.RHS_]),
                       "njev": float(stats[kernel.JACOBIANS_]),
-                      "limiting_states": self._limiting(stats[5:]),
+                      "limiting_states": self._limiting(stats[kernel.LIMITED_:]),
                       "symmetric_segments": float(halves), "segments": float(len(segments)),
                       "wall_s": time.perf_counter() - clock}
         return Trajectory(times[:row], states[:row], segment_index[:row], segments, statistics)
@@ -341,8 +341,8 @@ def compile_kernels() -> float:
     kernel.integrate_segment(0.0, 1e-3, np.zeros(n), 1e-4, np.zeros(0), np.zeros((0, n)), 0,
                              np.full(n, 1e-3), np.ones(n), 1e-3, 1, 1000, np.ones(nm), np.ones(nm),
                              np.zeros(nm), np.ones((2 * nb, nm)), drive, contact, control,
-                             np.zeros((1, 2)), mode, np.zeros((0, 5)), np.zeros(5), True,
-                             np.zeros(1))
+                             np.zeros((1, 2)), mode, np.zeros((0, 5)),
+                             np.zeros(kernel.LIMITED_), True, np.zeros(1))
     kernel.sample_outputs(np.zeros((1, n)), np.ones((2 * nb, nm)), drive, contact,
                           np.zeros((1, 4, 2, nb)), np.zeros((1, 5, nd)), np.zeros((1, 3, 2, nb)),
                           np.zeros((1, 2, nb)))

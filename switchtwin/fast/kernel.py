@@ -49,7 +49,9 @@ N_CONTROL_PARAMETERS = 12
 # Mode columns.
 POWERED_, BRAKE_, JAMMED_, FROZEN_ = range(4)
 # Statistics.
-STEPS_, REJECTED_, RHS_, JACOBIANS_, WORST_ = range(5)
+STEPS_, REJECTED_, RHS_, JACOBIANS_ = range(4)
+#: Where the per-state counts of limited steps start in ``stats``.
+LIMITED_ = 4
 
 GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
 #: Reassociation lets LLVM vectorise the small dense loops (no NaN tests live there).
@@ -683,48 +685,9 @@ def jacobian_differences(t, x, shapes, drive, cp, ctl, steps, mode, drifts, work
 
 
 @njit(cache=True, error_model="numpy", fastmath=LINEAR_ALGEBRA_FASTMATH)
-def lu_factor_size(a, pivots, n):
-    """In-place LU with partial pivoting of the leading n x n block of ``a``."""
-    for k in range(n):
-        best, row = abs(a[k, k]), k
-        for i in range(k + 1, n):
-            if abs(a[i, k]) > best:
-                best, row = abs(a[i, k]), i
-        pivots[k] = row
-        if row != k:
-            for j in range(n):
-                a[k, j], a[row, j] = a[row, j], a[k, j]
-        inverse = 1.0 / a[k, k]
-        for i in range(k + 1, n):
-            a[i, k] *= inverse
-            factor = a[i, k]
-            for j in range(k + 1, n):
-                a[i, j] -= factor * a[k, j]
-
-
-@njit(cache=True, error_model="numpy", fastmath=LINEAR_ALGEBRA_FASTMATH)
-def lu_solve_size(a, pivots, b, n):
-    """Solve in place with the leading n x n factors of :func:`lu_factor_size`."""
-    for k in range(n):
-        row = pivots[k]
-        if row != k:
-            b[k], b[row] = b[row], b[k]
-    for i in range(n):
-        total = b[i]
-        for j in range(i):
-            total -= a[i, j] * b[j]
-        b[i] = total
-    for i in range(n - 1, -1, -1):
-        total = b[i]
-        for j in range(i + 1, n):
-            total -= a[i, j] * b[j]
-        b[i] = total / a[i, i]
-
-
-@njit(cache=True, error_model="numpy", fastmath=LINEAR_ALGEBRA_FASTMATH)
-def lu_factor_block(a, pivots, d):
-    """:func:`lu_factor_size` of the block ``a[d]`` (no array views in the hot loop)."""
-    n = a.shape[1]
+def lu_factor_block(a, pivots, d, n):
+    """In-place LU with partial pivoting of the leading n x n part of the block ``a[d]``
+    (blocks of a 3-D array: no array views in the hot loop)."""
     for k in range(n):
         best, row = abs(a[d, k, k]), k
         for i in range(k + 1, n):
@@ -743,9 +706,9 @@ def lu_factor_block(a, pivots, d):
 
 
 @njit(cache=True, error_model="numpy", fastmath=LINEAR_ALGEBRA_FASTMATH)
-def lu_solve_block(a, pivots, d, b, offset):
-    """:func:`lu_solve_size` with the block ``a[d]`` on ``b[offset: offset + n]``."""
-    n = a.shape[1]
+def lu_solve_block(a, pivots, d, b, offset, n):
+    """Solve in place on ``b[offset: offset + n]`` with the factors of
+    :func:`lu_factor_block`."""
     for k in range(n):
         row = pivots[d, k]
         if row != k:
@@ -773,7 +736,7 @@ def _global_port(b, nb, local):
 def factor(mu, omega2, damping, shapes, bearer_jac, drive_jac, fac, flex, drive_lu,
            drive_piv, drive_w, port_m, port_n, port_a, port_piv, half):
     """Factor (I - mu W): modal gains ``fac``, one-step port flexibility ``flex``,
-    drive blocks, and the port-force system ``port_a``.
+    drive blocks, and the port-force system ``port_a`` (one block, (1, 4 nb, 4 nb)).
 
     ``half``: W restricted to symmetric vectors (rail B = rail A, M2 = M1), where the
     hopper carries nothing: the M1 drive blocks and rail A's 2 nb port forces only.
@@ -794,10 +757,10 @@ def factor(mu, omega2, damping, shapes, bearer_jac, drive_jac, fac, flex, drive_
         for i in range(8):
             for j in range(8):
                 drive_lu[d, i, j] = (1.0 if i == j else 0.0) - mu * drive_jac[d, i, j]
-        lu_factor_block(drive_lu, drive_piv, d)
+        lu_factor_block(drive_lu, drive_piv, d, 8)
         for i in range(8):
             drive_w[d, i] = mu * drive_jac[d, i, 8]
-        lu_solve_block(drive_lu, drive_piv, d, drive_w[d], 0)
+        lu_solve_block(drive_lu, drive_piv, d, drive_w[d], 0, 8)
     # Port-force relation at each bearer: F = M U + N U' + c.
     for b in range(nb):
         for i in range(4):
@@ -817,7 +780,7 @@ def factor(mu, omega2, damping, shapes, bearer_jac, drive_jac, fac, flex, drive_
     n_ports = (2 if half else 4) * nb
     for i in range(n_ports):
         for j in range(n_ports):
-            port_a[i, j] = 1.0 if i == j else 0.0
+            port_a[0, i, j] = 1.0 if i == j else 0.0
     for b in range(nb):
         for i in range(2 if half else 4):
             gi = _global_port(b, nb, i)
@@ -827,8 +790,8 @@ def factor(mu, omega2, damping, shapes, bearer_jac, drive_jac, fac, flex, drive_
                 m = port_m[b, i, lj] + port_n[b, i, lj] / mu
                 if m != 0.0:
                     for q in range(2 * nb):
-                        port_a[gi, rail * 2 * nb + q] -= m * flex[p, q]
-    lu_factor_size(port_a, port_piv, n_ports)
+                        port_a[0, gi, rail * 2 * nb + q] -= m * flex[p, q]
+    lu_factor_block(port_a, port_piv, 0, n_ports)
 
 
 @njit(cache=True, error_model="numpy", fastmath=LINEAR_ALGEBRA_FASTMATH)
@@ -868,7 +831,7 @@ def solve(mu, rhs_vec, z, omega2, shapes, fac, flex, drive_lu, drive_piv, drive_
         y0[8 * d + 5] = rhs_vec[control + d]
         y0[8 * d + 6] = rhs_vec[control + nd + d]
         y0[8 * d + 7] = rhs_vec[control + 2 * nd + d]
-        lu_solve_block(drive_lu, drive_piv, d, y0, 8 * d)
+        lu_solve_block(drive_lu, drive_piv, d, y0, 8 * d, 8)
     # Port forces: A F = M U0 + N U0' + c.
     for i in range(n_ports):
         port_f[i] = 0.0
@@ -884,7 +847,7 @@ def solve(mu, rhs_vec, z, omega2, shapes, fac, flex, drive_lu, drive_piv, drive_
                 total += (bearer_jac[b, i, 8 + 2 * jj] * y0[8 * d + 3]
                           + bearer_jac[b, i, 9 + 2 * jj] * y0[8 * d + 4])
             port_f[gi] = total
-    lu_solve_size(port_a, port_piv, port_f, n_ports)
+    lu_solve_block(port_a, port_piv, 0, port_f, 0, n_ports)
     # Ports: U = U0 + G F, U' = U0' + G F / mu.
     for r in range(rails):
         for p in range(2 * nb):
@@ -964,8 +927,8 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
     Jacobians and df/dt) is refreshed every ``jacobian_every`` accepted steps and
     after a rejected step; (I - gamma h W) is refactored only when W or h changes,
     and h is kept when it would grow by less than 20 %.  ``stats`` accumulates
-    steps, rejections, rhs and Jacobian evaluations, the state that set the last error
-    estimate, and (if it has 5 + N entries) how many accepted steps each state limited.
+    steps, rejections, rhs and Jacobian evaluations, and (if it has LIMITED_ + N entries)
+    how many accepted steps each state limited.
     """
     n = y.size
     nm = omega2.size
@@ -985,8 +948,8 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
     drive_w = np.zeros((nd, 8))
     port_m = np.zeros((nb, 4, 4))
     port_n = np.zeros((nb, 4, 4))
-    port_a = np.zeros((n_ports, n_ports))
-    port_piv = np.zeros(n_ports, dtype=np.int64)
+    port_a = np.zeros((1, n_ports, n_ports))
+    port_piv = np.zeros((1, n_ports), dtype=np.int64)
     solve_work = np.zeros((4, max(n_ports, 8 * nd)))
     f0 = np.empty(n)
     f1 = np.empty(n)
@@ -1055,7 +1018,6 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
             e = abs(k2[i]) / scale
             if e > error:
                 error = e
-                stats[WORST_] = i
                 worst = i
         if not error <= 1.0:                      # also catches NaN
             stats[REJECTED_] += 1
@@ -1075,8 +1037,8 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
                 factored_mu = -1.0
             continue
         stats[STEPS_] += 1
-        if stats.size > 5 + worst:
-            stats[5 + worst] += 1
+        if stats.size > LIMITED_ + worst:
+            stats[LIMITED_ + worst] += 1
         t_new = target if last else t + h
         rhs(t_new, y_new, f1, omega2, damping, gravity, shapes, drive, cp, ctl, steps, mode,
             drifts, work, forces, torques, half)
