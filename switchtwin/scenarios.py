@@ -215,8 +215,7 @@ def run_scenario(design: Design, scenario: Scenario, settings: SolverSettings | 
     is not rebuilt."""
     design = scenario_design(design, scenario)
     name = controller or scenario.controller or design.default_controller
-    if system is None:
-        system = SwitchSystem(design, build_controller(design, scenario, name))
+    system = system or scenario_system(design, scenario, controller)
     law = system.controller
     times = (profile_times or tuple(np.linspace(0.0, scenario.duration, 7))) if profiles else ()
     result = simulate(design, law, scenario.duration, faults=scenario.all_faults(design),

@@ -146,6 +146,23 @@ class Trajectory:
     statistics: dict[str, float]
 
 
+def run_plan(duration: float, output_step: float, events: Sequence[ScheduledEvent]
+             ) -> tuple[float, list[ScheduledEvent], NDArray]:
+    """Check a run's duration, output step and event times; return (duration, the events
+    in time order, the output grid [s]).  Shared by every integration path."""
+    duration = require_positive("solver.duration", duration, "s")
+    output_step = require_positive("solver.output_step", output_step, "s")
+    if output_step > duration:
+        raise InputError("solver.output_step", output_step, f"<= the duration {duration} s")
+    for event in events:
+        if not 0.0 <= event.time <= duration:
+            raise InputError(f"event '{event.label}'.time", event.time,
+                             f"within the run, [0, {duration}] s")
+    grid = np.arange(0.0, duration + 0.5 * output_step, output_step)
+    grid[-1] = min(grid[-1], duration)
+    return duration, sorted(events, key=lambda e: e.time), grid
+
+
 def integrate(system: HybridSystem, initial_state: NDArray, initial_mode: Any,
               duration: float, output_step: float, events: Sequence[ScheduledEvent] = (),
               method: str = "Radau", rtol: float = 1e-6, atol_scale: float = 1.0,
@@ -157,17 +174,7 @@ def integrate(system: HybridSystem, initial_state: NDArray, initial_mode: Any,
     at its time; the event maps the state and mode, and integration restarts.
     Samples are taken every ``output_step`` and at both sides of each event.
     """
-    duration = require_positive("solver.duration", duration, "s")
-    output_step = require_positive("solver.output_step", output_step, "s")
-    if output_step > duration:
-        raise InputError("solver.output_step", output_step, f"<= the duration {duration} s")
-    for event in events:
-        if not 0.0 <= event.time <= duration:
-            raise InputError(f"event '{event.label}'.time", event.time,
-                             f"within the run, [0, {duration}] s")
-    ordered = sorted(events, key=lambda e: e.time)
-    grid = np.arange(0.0, duration + 0.5 * output_step, output_step)
-    grid[-1] = min(grid[-1], duration)
+    duration, ordered, grid = run_plan(duration, output_step, events)
     atol = system.absolute_tolerance(atol_scale)
     x = np.array(initial_state, dtype=float)
     mode = initial_mode

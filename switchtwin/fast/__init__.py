@@ -27,9 +27,9 @@ from numpy.typing import NDArray
 from switchtwin.actuation.contact import PaperLaw, PinInSlot
 from switchtwin.actuation.drive import CAM_ANGLE, CURRENT, MOTOR_ANGLE
 from switchtwin.control.cascade import CascadedPI
-from switchtwin.errors import InputError, SwitchtwinError, require_int_range, require_positive
+from switchtwin.errors import SwitchtwinError, require_int_range, require_positive
 from switchtwin.fast import kernel
-from switchtwin.solve import ScheduledEvent, Segment, Trajectory
+from switchtwin.solve import ScheduledEvent, Segment, Trajectory, run_plan
 from switchtwin.system import DriveMode, Interaction, SwitchSystem
 
 
@@ -229,17 +229,7 @@ class FastPath:
                   settings: FastSettings | None = None) -> Trajectory:
         """Integrate like :func:`switchtwin.solve.integrate`, on the compiled kernel."""
         settings = settings or FastSettings()
-        duration = require_positive("solver.duration", duration, "s")
-        output_step = require_positive("solver.output_step", output_step, "s")
-        if output_step > duration:
-            raise InputError("solver.output_step", output_step, f"<= the duration {duration} s")
-        for event in events:
-            if not 0.0 <= event.time <= duration:
-                raise InputError(f"event '{event.label}'.time", event.time,
-                                 f"within the run, [0, {duration}] s")
-        ordered = sorted(events, key=lambda e: e.time)
-        grid = np.arange(0.0, duration + 0.5 * output_step, output_step)
-        grid[-1] = min(grid[-1], duration)
+        duration, ordered, grid = run_plan(duration, output_step, events)
         atol, rtol = self.tolerances(settings)
         x = np.array(initial_state, dtype=float)
         mode = initial_mode
