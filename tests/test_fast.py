@@ -159,7 +159,8 @@ def test_structured_w_is_the_full_jacobian(system, states) -> None:
         assert np.abs(structured - full).max() <= 1e-4 * np.abs(full).max()
 
 
-def _compare(scenario, dragged: tuple[str, ...] = (), runaway: tuple[str, ...] = ()) -> None:
+def _compare(scenario, dragged: tuple[str, ...] = (), runaway: tuple[str, ...] = (),
+             settings: SolverSettings = FAST):
     """Fast against reference on ``scenario`` at the acceptance tolerances.
 
     ``dragged``: unpowered drives the rails drag along; their open-circuit rotors ring
@@ -168,7 +169,7 @@ def _compare(scenario, dragged: tuple[str, ...] = (), runaway: tuple[str, ...] =
     and 0.2 % of their peak current (the reference itself moves by 0.009 deg and 0.06 A
     between rtol 1e-5 and 1e-7 there).
     """
-    fast = run_scenario(DESIGN, scenario, FAST)
+    fast = run_scenario(DESIGN, scenario, settings)
     reference = run_scenario(DESIGN, scenario, REFERENCE)
     assert fast.result.attrs["solver_path"] == "fast"
     assert reference.result.attrs["solver_path"] == "reference"
@@ -198,10 +199,83 @@ def _compare(scenario, dragged: tuple[str, ...] = (), runaway: tuple[str, ...] =
     for bearer, throw in reference_report.metrics.throw.items():
         assert abs(fast_report.metrics.throw[bearer] - throw) <= 2e-5, bearer   # 0.02 mm
     assert fast_report.throw_completed == reference_report.throw_completed
+    return fast
 
 
-def test_fast_path_matches_the_reference_on_a_throw() -> None:
-    _compare(forward())
+@pytest.mark.parametrize("method", ["auto", "ros2"])
+def test_fast_path_matches_the_reference_on_a_throw(method) -> None:
+    """``auto`` runs a healthy switch on ROS34PW2; ROS2 is checked on its own too."""
+    settings = dataclasses.replace(FAST, fast=FastSettings(method=method))
+    run = _compare(forward(), settings=settings)
+    assert run.result.attrs["solver_methods"] == ("ros34pw2" if method == "auto" else method)
+
+
+def _w_method_step(f, jac, f_t, t, y, h, method, wrong_w):
+    """One step of a kernel's W-method table in NumPy, as the kernel runs it:
+    (I - gamma h W) K_i = f(t + alpha_i h, y + h A K) + C K + gamma_i h f_t."""
+    table, gamma, _ = kernel.W_METHODS[method]
+    stages = table.shape[0]
+    a = table[:, kernel.T_A:kernel.T_A + stages]
+    c = table[:, kernel.T_A + stages:]
+    w = jac(t, y) * (1.5 if wrong_w else 1.0) + (np.array([[0, 0.3], [-0.3, 0]])
+                                                   if wrong_w else 0.0)
+    matrix = np.eye(y.size) - gamma * h * w
+    ks = np.zeros((stages, y.size))
+    for i in range(stages):
+        point = y + h * a[i, :i] @ ks[:i]
+        rhs = (f(t + table[i, kernel.T_ALPHA] * h, point) + c[i, :i] @ ks[:i]
+               + table[i, kernel.T_GAMMA] * h * f_t(t, y))
+        ks[i] = np.linalg.solve(matrix, rhs)
+    return y + h * table[:, kernel.T_WEIGHT] @ ks, h * table[:, kernel.T_ERROR] @ ks
+
+
+@pytest.mark.parametrize("method", list(kernel.W_METHODS))
+@pytest.mark.parametrize("wrong_w", [False, True])
+def test_w_method_tables_have_their_order_for_any_w(method, wrong_w) -> None:
+    """Each table, run as the kernel runs it, converges at its order on a nonlinear,
+    non-autonomous problem (a forced Van der Pol oscillator, truth from SciPy's DOP853 at
+    rtol 1e-12) with W the exact Jacobian and with W a wrong matrix (a W-method keeps
+    its order for any W); its error estimate is one order lower."""
+    from scipy.integrate import solve_ivp
+
+    def f(t, y):
+        return np.array([y[1], (1 - y[0] ** 2) * y[1] - y[0] + 0.5 * np.sin(2 * t)])
+
+    def jac(t, y):
+        return np.array([[0.0, 1.0], [-2 * y[0] * y[1] - 1.0, 1 - y[0] ** 2]])
+
+    def f_t(t, y):
+        return np.array([0.0, np.cos(2 * t)])
+
+    y0, end = np.array([2.0, 0.0]), 1.0
+    truth = solve_ivp(f, (0, end), y0, method="DOP853", rtol=1e-12, atol=1e-14).y[:, -1]
+    order = kernel.W_METHODS[method][2]
+    errors, estimates = [], []
+    for count in (40, 80, 160):
+        h, y = end / count, y0.copy()
+        for k in range(count):
+            y, estimate = _w_method_step(f, jac, f_t, k * h, y, h, method, wrong_w)
+            if k == 0:
+                estimates.append(np.abs(estimate).max())
+        errors.append(np.abs(y - truth).max())
+    observed = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(observed > order - 0.25), observed
+    # The first step's estimate is a local error of the embedded order: h^order.
+    local = np.log2(np.array(estimates[:-1]) / np.array(estimates[1:]))
+    assert np.all(np.abs(local - order) < 0.35), local
+
+
+def test_auto_picks_the_method_by_the_drives_health(system) -> None:
+    fast = FastPath(system)
+    mode = system.initial_mode()
+    packed, _ = fast.pack_mode(mode)
+    auto = FastSettings()
+    assert fast.method_for(auto, packed) == "ros34pw2"
+    for column, value in ((kernel.POWERED_, 0.0), (kernel.FROZEN_, 0.3)):
+        sick = packed.copy()
+        sick[3, column] = value
+        assert fast.method_for(auto, sick) == "ros2"
+        assert fast.method_for(FastSettings(method="ros34pw2"), sick) == "ros34pw2"
 
 
 @pytest.mark.parametrize(("fault", "dragged", "runaway"), [
@@ -261,7 +335,7 @@ def test_the_packed_fast_path_belongs_to_its_controller(system) -> None:
 @pytest.mark.parametrize(("changes", "field"), [
     ({"rtol": 0.0}, "solver.fast_rtol"), ({"max_step": -1.0}, "solver.fast_max_step"),
     ({"jacobian_every": 0}, "solver.fast_jacobian_every"),
-    ({"max_steps": 1.5}, "solver.fast_max_steps")])
+    ({"max_steps": 1.5}, "solver.fast_max_steps"), ({"method": "rk4"}, "solver.fast_method")])
 def test_fast_settings_are_checked(changes, field) -> None:
     with pytest.raises(InputError, match=field):
         FastSettings(**changes)

@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from switchtwin.actuation.contact import PaperLaw, PinInSlot
 from switchtwin.actuation.drive import CAM_ANGLE, CURRENT, MOTOR_ANGLE
 from switchtwin.control.cascade import CascadedPI
-from switchtwin.errors import SwitchtwinError, require_int_range, require_positive
+from switchtwin.errors import InputError, SwitchtwinError, require_int_range, require_positive
 from switchtwin.fast import kernel
 from switchtwin.solve import ScheduledEvent, Segment, Trajectory, run_plan
 from switchtwin.system import DriveMode, Interaction, SwitchSystem
@@ -37,33 +37,66 @@ class NotSupportedError(SwitchtwinError):
     """The fast path cannot run this system (the reason says what to use instead)."""
 
 
+#: Each W-method's own settings: accepted steps W is kept for, whether the error
+#: estimate is filtered, and the largest step [s].  Measured on the bundled scenarios
+#: against the reference: ROS2's order-1 estimate is filtered so that the stiff,
+#: decaying components do not count, and a W 3 steps old costs it little; steps over
+#: 0.05 s double its current errors.  ROS34PW2 rejects 6 steps in 10 with a W one step
+#: old (the current loop answering a load change) and 1 in 10 with a fresh one;
+#: filtering its estimate hides current errors (0.08 A against 0.01 A in ``normal``);
+#: 0.25-s steps through the holds cost it no accuracy.
+METHOD_DEFAULTS = {"ros2": (3, True, 0.05), "ros34pw2": (1, False, 0.25)}
+METHODS = ("auto", *kernel.W_METHODS)
+
+
 @dataclass(frozen=True)
 class FastSettings:
-    """Error control of the fast path: relative tolerance, a scale on the system's
-    absolute tolerances (:meth:`SwitchSystem.absolute_tolerance`; see
-    :meth:`FastPath.tolerances`, with ``rate_factor`` and ``current_factor``), the largest
-    step [s], the first step of each segment [s], how many accepted steps W (the
-    local Jacobians) is kept for, the most steps one segment may try (a guard
-    against dynamics that switch faster than they can be resolved), and whether to
-    integrate a symmetric switch (identical rails and drive pairs, symmetric mode
-    and state) on its symmetric half."""
+    """Error control of the fast path.
+
+    ``method``: the W-method (:data:`switchtwin.fast.kernel.W_METHODS`), or ``"auto"``:
+    ROS34PW2 (order 3) while every drive is powered and reads its cam angle, ROS2
+    (order 2) in a segment with an unpowered drive or a frozen sensor.  An unpowered
+    drive dragged by the rails creeps to rest under Coulomb friction, and where it
+    stops is ill-conditioned: ROS2's pessimistic order-1 error estimate holds it to the
+    reference (0.009 deg), ROS34PW2's order-2 estimate lets it drift by 0.1-0.2 deg
+    (measured, ``bearer1-fails``).  A frozen sensor makes its drive run away to
+    hundreds of amperes, where ROS34PW2 is 0.21 % of the peak current off the
+    reference and ROS2 0.1 %.
+    ``jacobian_every`` (how many accepted steps W, the local Jacobians, is kept for),
+    ``filtered_error`` (whether the error estimate is filtered through
+    (I - gamma h W)^-1) and ``max_step`` (the largest step [s]) default to the method's
+    own (:data:`METHOD_DEFAULTS`).
+
+    The rest: relative tolerance, a scale on the system's absolute tolerances
+    (:meth:`SwitchSystem.absolute_tolerance`; see :meth:`FastPath.tolerances`, with
+    ``rate_factor`` and ``current_factor``), the first step of each segment [s], the
+    most steps one segment may try (a guard against dynamics
+    that switch faster than they can be resolved), and whether to integrate a
+    symmetric switch (identical rails and drive pairs, symmetric mode and state) on its
+    symmetric half."""
 
     rtol: float = 1e-3
     atol_scale: float = 50.0
-    max_step: float = 0.05
+    max_step: float | None = None
     initial_step: float = 1e-5
-    jacobian_every: int = 3
+    jacobian_every: int | None = None
     max_steps: int = 1_000_000
     symmetry: bool = True
     rate_factor: float = 10.0
     current_factor: float = 10.0
+    method: str = "auto"
+    filtered_error: bool | None = None
 
     def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise InputError("solver.fast_method", self.method, f"one of {list(METHODS)}")
         require_positive("solver.fast_rtol", self.rtol)
         require_positive("solver.fast_atol_scale", self.atol_scale)
-        require_positive("solver.fast_max_step", self.max_step, "s")
+        if self.max_step is not None:
+            require_positive("solver.fast_max_step", self.max_step, "s")
         require_positive("solver.fast_initial_step", self.initial_step, "s")
-        require_int_range("solver.fast_jacobian_every", self.jacobian_every, 1, 1000)
+        if self.jacobian_every is not None:
+            require_int_range("solver.fast_jacobian_every", self.jacobian_every, 1, 1000)
         require_int_range("solver.fast_max_steps", self.max_steps, 1, 10**9)
         require_positive("solver.fast_rate_factor", self.rate_factor)
         require_positive("solver.fast_current_factor", self.current_factor)
@@ -224,6 +257,15 @@ class FastPath:
                            hopper[:, 1], pins[:, 4], nodes[:, 1], nodes[:, 2])
 
     # -- integration --------------------------------------------------------------
+    @staticmethod
+    def method_for(settings: FastSettings, packed: NDArray) -> str:
+        """The W-method of a segment whose packed mode is ``packed``."""
+        if settings.method != "auto":
+            return settings.method
+        healthy = (np.all(packed[:, kernel.POWERED_] > 0.0)
+                   and np.all(np.isnan(packed[:, kernel.FROZEN_])))
+        return "ros34pw2" if healthy else "ros2"
+
     def integrate(self, initial_state: NDArray, initial_mode: DriveMode, duration: float,
                   output_step: float, events: Sequence[ScheduledEvent] = (),
                   settings: FastSettings | None = None) -> Trajectory:
@@ -233,7 +275,7 @@ class FastPath:
         atol, rtol = self.tolerances(settings)
         x = np.array(initial_state, dtype=float)
         mode = initial_mode
-        stats = np.zeros(kernel.LIMITED_ + x.size)   # counters, then steps limited per state
+        stats = np.zeros(kernel.LIMITED_ + 2 * x.size)  # counters, steps limited, rejected
         boundaries = sorted({e.time for e in ordered} | {duration})
         # One buffer for every sample: the grid, each segment's ends, both sides of events.
         capacity = grid.size + 2 * len(boundaries) + 2
@@ -244,6 +286,7 @@ class FastPath:
         pending = list(ordered)
         start, label, step = 0.0, "start", settings.initial_step
         halves = 0
+        methods: set[str] = set()
         clock = time.perf_counter()
 
         def record(t: float, state: NDArray) -> None:
@@ -268,12 +311,22 @@ class FastPath:
             if row == 0 or applied:
                 record(start, x)                 # the start, or the state after an event
             local = grid[(grid > start) & (grid < end)]
+            method = self.method_for(settings, packed)
+            methods.add(method)
+            table, gamma, order = kernel.W_METHODS[method]
+            keep, filtered, max_step = METHOD_DEFAULTS[method]
+            if settings.max_step is not None:
+                max_step = settings.max_step
+            if settings.jacobian_every is not None:
+                keep = settings.jacobian_every
+            if settings.filtered_error is not None:
+                filtered = settings.filtered_error
             count, step = kernel.integrate_segment(
                 start, end, x, settings.initial_step, local, states[row:row + local.size], 0,
-                rtol, atol, settings.max_step, settings.jacobian_every, settings.max_steps,
+                rtol, atol, max_step, keep, settings.max_steps,
                 self.omega2, self.damping, self.gravity, self.shapes, self.drive,
                 self.contact, self.control, self.steps, packed, drifts, stats, half,
-                self.stops)
+                self.stops, table, gamma, 1.0 / order, filtered)
             if count == -2:
                 raise SwitchtwinError(
                     f"the fast path tried {settings.max_steps} steps in [{start:g}, {end:g}] s "
@@ -294,8 +347,10 @@ class FastPath:
                       "rejected": float(stats[kernel.REJECTED_]),
                       "nfev": float(stats[kernel.RHS_]),
                       "njev": float(stats[kernel.JACOBIANS_]),
-                      "limiting_states": self._limiting(stats[kernel.LIMITED_:]),
+                      "limiting_states": self._limiting(stats[kernel.LIMITED_:][:x.size]),
+                      "rejecting_states": self._limiting(stats[kernel.LIMITED_:][x.size:]),
                       "symmetric_segments": float(halves), "segments": float(len(segments)),
+                      "methods": ", ".join(sorted(methods)),
                       "wall_s": time.perf_counter() - clock}
         return Trajectory(times[:row], states[:row], segment_index[:row], segments, statistics)
 
@@ -328,11 +383,13 @@ def compile_kernels() -> float:
     control = np.ones(kernel.N_CONTROL_PARAMETERS)
     mode = np.ones((nd, 4))
     mode[:, kernel.FROZEN_] = math.nan
+    table, gamma, _ = kernel.W_METHODS["ros2"]
     kernel.integrate_segment(0.0, 1e-3, np.zeros(n), 1e-4, np.zeros(0), np.zeros((0, n)), 0,
                              np.full(n, 1e-3), np.ones(n), 1e-3, 1, 1000, np.ones(nm), np.ones(nm),
                              np.zeros(nm), np.ones((2 * nb, nm)), drive, contact, control,
                              np.zeros((1, 2)), mode, np.zeros((0, 5)),
-                             np.zeros(kernel.LIMITED_), True, np.zeros(1))
+                             np.zeros(kernel.LIMITED_), True, np.zeros(1), table, gamma, 0.5,
+                             True)
     kernel.sample_outputs(np.zeros((1, n)), np.ones((2 * nb, nm)), drive, contact,
                           np.zeros((1, 4, 2, nb)), np.zeros((1, 5, nd)), np.zeros((1, 3, 2, nb)),
                           np.zeros((1, 2, nb)))

@@ -12,13 +12,19 @@ drives  ``drive[d, :]`` columns :data:`R_` ... (SI); drive d sits at bearer d //
         on rail d % 2
 mode    ``mode[d, :]``: powered, brake engaged, jammed, frozen cam-angle reading (NaN)
 
-Integrator: ROS2 (Verwer et al. 1999), a two-stage L-stable Rosenbrock
-W-method of order 2 for *any* matrix W, with an embedded order-1 solution
-for step-size control:
+Integrator: a Rosenbrock W-method with an embedded solution one order lower for
+step-size control, run from a table (:data:`W_METHODS`) in transformed stages that
+need no products with W:
 
-    (I - gamma h W) k1 = f(t, y) + gamma h f_t
-    (I - gamma h W) k2 = f(t + h, y + h k1) - 2 k1 - gamma h f_t
-    y+ = y + 3/2 h k1 + 1/2 h k2,       error ~ 1/2 h (k1 + k2),  gamma = 1 + 1/sqrt(2)
+    (I - gamma h W) K_i = f(t + alpha_i h, y + h sum_j A_ij K_j) + sum_j C_ij K_j
+                          + gamma_i h f_t
+    y+ = y + h sum_i m_i K_i,           error = h sum_i e_i K_i
+
+- ROS2 (Verwer et al. 1999): 2 stages, order 2 for *any* W, L-stable; embedded
+  order 1.  With gamma = 1 + 1/sqrt(2): K_2 = (I - gamma h W)^-1 (f(t + h, y + h K_1)
+  - 2 K_1 - gamma h f_t), y+ = y + 3/2 h K_1 + 1/2 h K_2.
+- ROS34PW2 (Rang & Angermann 2005): 4 stages, order 3 for any W, stiffly accurate
+  and L-stable; embedded order 2.
 
 W is the Jacobian with the structure of the switch: each rail mode is a
 2x2 block, each drive with its PI states an 8x8 block, and the bearers
@@ -53,7 +59,67 @@ STEPS_, REJECTED_, RHS_, JACOBIANS_ = range(4)
 #: Where the per-state counts of limited steps start in ``stats``.
 LIMITED_ = 4
 
-GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
+
+# -- the W-methods --------------------------------------------------------------------------
+#: Columns of a method's table (one row per stage): solution weight, weight of the
+#: error estimate, stage time (alpha_i), coefficient of h f_t (gamma_i); then the
+#: stage matrix A and the coupling matrix C (see :func:`integrate_segment`).
+T_WEIGHT, T_ERROR, T_ALPHA, T_GAMMA, T_A = range(5)
+
+
+def w_method_table(gamma: float, alpha: np.ndarray, gammas: np.ndarray, weights: np.ndarray,
+                   embedded: np.ndarray) -> np.ndarray:
+    """The table the integrator runs, from a Rosenbrock W-method in the form of
+    Hairer & Wanner (IV.7.4): stage matrix ``alpha`` (a_ij, strictly lower), coupling
+    ``gammas`` (gamma_ij, lower, gamma on the diagonal), weights b and embedded b^.
+
+    The integrator uses the transformed stages K = (1/(gamma h)) Gamma k, which need
+    no products with W:  A = gamma a Gamma^-1, C = I - gamma Gamma^-1 (strictly lower),
+    m = gamma b Gamma^-1."""
+    inverse = np.linalg.inv(gammas)
+    stages = weights.size
+    table = np.zeros((stages, T_A + 2 * stages))
+    table[:, T_WEIGHT] = gamma * weights @ inverse
+    table[:, T_ERROR] = gamma * (weights - embedded) @ inverse
+    table[:, T_ALPHA] = alpha.sum(axis=1)
+    table[:, T_GAMMA] = gammas.sum(axis=1)
+    table[:, T_A:T_A + stages] = np.tril(gamma * alpha @ inverse, -1)
+    table[:, T_A + stages:] = np.tril(-gamma * inverse, -1)
+    return table
+
+
+def _ros2() -> tuple[np.ndarray, float, int]:
+    """ROS2 (Verwer, Spee, Blom & Hundsdorfer 1999): 2 stages, order 2 for any W,
+    L-stable; embedded order 1."""
+    gamma = 1.0 + 1.0 / math.sqrt(2.0)
+    alpha = np.array([[0.0, 0.0], [1.0, 0.0]])
+    gammas = np.array([[gamma, 0.0], [-2.0 * gamma, gamma]])
+    weights = np.array([0.5, 0.5])
+    embedded = np.array([1.0, 0.0])
+    return w_method_table(gamma, alpha, gammas, weights, embedded), gamma, 2
+
+
+def _ros34pw2() -> tuple[np.ndarray, float, int]:
+    """ROS34PW2 (Rang & Angermann 2005): 4 stages, order 3 for any W, stiffly
+    accurate and L-stable; embedded order 2."""
+    gamma = 4.3586652150845900e-01
+    alpha = np.zeros((4, 4))
+    alpha[1, 0] = 8.7173304301691801e-01
+    alpha[2, :2] = 8.4457060015369423e-01, -1.1299064236484185e-01
+    alpha[3, 2] = 1.0
+    gammas = gamma * np.eye(4)
+    gammas[1, 0] = -8.7173304301691801e-01
+    gammas[2, :2] = -9.0338057013044082e-01, 5.4180672388095326e-02
+    gammas[3, :3] = 2.4212380706095346e-01, -1.2232505839045147e+00, 5.4526025533510214e-01
+    weights = np.array([2.4212380706095346e-01, -1.2232505839045147e+00,
+                        1.5452602553351020e+00, 4.3586652150845900e-01])
+    embedded = np.array([3.7810903145819369e-01, -9.6042292212423178e-02, 0.5,
+                         2.1793326075422950e-01])
+    return w_method_table(gamma, alpha, gammas, weights, embedded), gamma, 3
+
+
+#: name -> (table, gamma, order of the solution); the embedded one is one order lower.
+W_METHODS = {"ros2": _ros2(), "ros34pw2": _ros34pw2()}
 #: Reassociation lets LLVM vectorise the small dense loops (no NaN tests live there).
 LINEAR_ALGEBRA_FASTMATH = {"reassoc", "contract", "arcp"}
 
@@ -914,7 +980,8 @@ def time_derivative(t, y, f0, f_t, shapes, drive, ctl, steps, mode, drifts, work
 @njit(cache=True, error_model="numpy")
 def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, max_step,
                       jacobian_every, max_steps, omega2, damping, gravity, shapes, drive, cp,
-                      ctl, steps, mode, drifts, stats, half, stops):
+                      ctl, steps, mode, drifts, stats, half, stops, tableau, gamma,
+                      exponent, filtered):
     """Integrate from ``t0`` to ``t1`` in place on ``y``, starting with step ``h``.
 
     ``half`` integrates a symmetric state on its symmetric half (see :func:`rhs`).
@@ -927,8 +994,11 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
     Jacobians and df/dt) is refreshed every ``jacobian_every`` accepted steps and
     after a rejected step; (I - gamma h W) is refactored only when W or h changes,
     and h is kept when it would grow by less than 20 %.  ``stats`` accumulates
-    steps, rejections, rhs and Jacobian evaluations, and (if it has LIMITED_ + N entries)
-    how many accepted steps each state limited.
+    steps, rejections, rhs and Jacobian evaluations, and (if it has LIMITED_ + 2 N
+    entries) how many accepted steps each state limited, then how many rejections.
+    ``tableau`` is a method's table (:func:`w_method_table`) with its ``gamma``;
+    ``exponent`` is 1 / (embedded order + 1), the step-size controller's; ``filtered``
+    filters the error estimate through (I - gamma h W)^-1.
     """
     n = y.size
     nm = omega2.size
@@ -953,10 +1023,13 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
     solve_work = np.zeros((4, max(n_ports, 8 * nd)))
     f0 = np.empty(n)
     f1 = np.empty(n)
-    k1 = np.empty(n)
-    k2 = np.empty(n)
-    stage = np.empty(n)
-    y_new = np.empty(n)
+    n_stages = tableau.shape[0]
+    ks = np.zeros((n_stages, n))
+    # The states a step combines: on a symmetric half, not rail B's modes.
+    ranges = ((0, 2 * nm if half else 4 * nm), (4 * nm, n))
+    k2 = np.zeros(n)
+    stage = np.zeros(n)
+    y_new = np.zeros(n)
     f_t = np.empty(n)
     grad = np.zeros((4, 8))
     pin_jac = np.zeros((2, 4))
@@ -986,42 +1059,85 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
         last = t + h >= target - 1e-12 * max(1.0, abs(target))
         if last:
             h = target - t
-        mu = GAMMA * h
+        mu = gamma * h
         if mu != factored_mu:
             factor(mu, omega2, damping, shapes, bearer_jac, drive_jac, fac, flex, drive_lu,
                    drive_piv, drive_w, port_m, port_n, port_a, port_piv, half)
             factored_mu = mu
-        for i in range(n):
-            stage[i] = f0[i] + mu * f_t[i]
-        solve(mu, stage, k1, omega2, shapes, fac, flex, drive_lu, drive_piv, drive_w, port_m,
-              port_n, port_a, port_piv, bearer_jac, solve_work, half)
-        for i in range(n):
-            stage[i] = y[i] + h * k1[i]
-        rhs(t + h, stage, f1, omega2, damping, gravity, shapes, drive, cp, ctl, steps, mode,
-            drifts, work, forces, torques, half)
-        stats[RHS_] += 1
-        for i in range(n):
-            f1[i] -= 2.0 * k1[i] + mu * f_t[i]
-        solve(mu, f1, k2, omega2, shapes, fac, flex, drive_lu, drive_piv, drive_w, port_m,
-              port_n, port_a, port_piv, bearer_jac, solve_work, half)
-        # Error estimate against the embedded order-1 solution, filtered through
-        # (I - gamma h W)^-1 so that stiff, decaying components do not count.
-        for i in range(n):
-            y_new[i] = y[i] + h * (1.5 * k1[i] + 0.5 * k2[i])
-            stage[i] = 0.5 * h * (k1[i] + k2[i])
-        solve(mu, stage, k2, omega2, shapes, fac, flex, drive_lu, drive_piv, drive_w, port_m,
-              port_n, port_a, port_piv, bearer_jac, solve_work, half)
+        # The stages, in transformed variables (no products with W):
+        #   (I - gamma h W) K_i = f(t + alpha_i h, y + h sum_j A_ij K_j)
+        #                         + sum_j C_ij K_j + gamma_i h f_t
+        # On a symmetric half rail B's modes are not combined (solve reads rail A's
+        # and mirrors its result; rhs reads the mirrored state).
+        for i in range(n_stages):
+            if i == 0:
+                g = tableau[0, T_GAMMA] * h
+                for lo, hi in ranges:
+                    for m in range(lo, hi):
+                        stage[m] = f0[m] + g * f_t[m]
+            else:
+                for lo, hi in ranges:
+                    for m in range(lo, hi):
+                        y_new[m] = y[m]
+                for j in range(i):
+                    a = h * tableau[i, T_A + j]
+                    if a != 0.0:
+                        for lo, hi in ranges:
+                            for m in range(lo, hi):
+                                y_new[m] += a * ks[j, m]
+                if half:
+                    mirror(y_new, nm, nd)
+                rhs(t + tableau[i, T_ALPHA] * h, y_new, f1, omega2, damping, gravity, shapes,
+                    drive, cp, ctl, steps, mode, drifts, work, forces, torques, half)
+                stats[RHS_] += 1
+                g = tableau[i, T_GAMMA] * h
+                for lo, hi in ranges:
+                    for m in range(lo, hi):
+                        stage[m] = f1[m] + g * f_t[m]
+                for j in range(i):
+                    c = tableau[i, T_A + n_stages + j]
+                    if c != 0.0:
+                        for lo, hi in ranges:
+                            for m in range(lo, hi):
+                                stage[m] += c * ks[j, m]
+            solve(mu, stage, ks[i], omega2, shapes, fac, flex, drive_lu, drive_piv, drive_w,
+                  port_m, port_n, port_a, port_piv, bearer_jac, solve_work, half)
+        # The solution and its difference from the embedded one (filtered, if asked,
+        # through (I - gamma h W)^-1 so that stiff, decaying components do not count).
+        for lo, hi in ranges:
+            for m in range(lo, hi):
+                y_new[m] = y[m]
+                stage[m] = 0.0
+        for j in range(n_stages):
+            b = h * tableau[j, T_WEIGHT]
+            e = h * tableau[j, T_ERROR]
+            for lo, hi in ranges:
+                for m in range(lo, hi):
+                    y_new[m] += b * ks[j, m]
+                    stage[m] += e * ks[j, m]
+        if half:
+            mirror(y_new, nm, nd)
+        if filtered:
+            solve(mu, stage, k2, omega2, shapes, fac, flex, drive_lu, drive_piv, drive_w,
+                  port_m, port_n, port_a, port_piv, bearer_jac, solve_work, half)
+        else:
+            for lo, hi in ranges:
+                for m in range(lo, hi):
+                    k2[m] = stage[m]
         error = 0.0
         worst = 0
-        for i in range(n):
-            scale = atol[i] + rtol[i] * max(abs(y[i]), abs(y_new[i]))
-            e = abs(k2[i]) / scale
-            if e > error:
-                error = e
-                worst = i
+        for lo, hi in ranges:
+            for i in range(lo, hi):
+                scale = atol[i] + rtol[i] * max(abs(y[i]), abs(y_new[i]))
+                e = abs(k2[i]) / scale
+                if e > error:
+                    error = e
+                    worst = i
         if not error <= 1.0:                      # also catches NaN
             stats[REJECTED_] += 1
-            h *= max(0.2, 0.8 / math.sqrt(error)) if error == error else 0.2
+            if stats.size > LIMITED_ + n + worst:
+                stats[LIMITED_ + n + worst] += 1
+            h *= max(0.2, 0.8 * error ** -exponent) if error == error else 0.2
             if h < 1e-12:
                 return -1, h
             if age > 0:
@@ -1070,7 +1186,7 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
             stats[JACOBIANS_] += 1
             age = 0
             factored_mu = -1.0
-        growth = min(4.0, max(0.2, 0.8 / math.sqrt(max(error, 1e-10))))
+        growth = min(4.0, max(0.2, 0.8 * max(error, 1e-10) ** -exponent))
         if growth < 1.0 or growth > 1.2 or factored_mu < 0.0:
             h *= growth
     return index, h
