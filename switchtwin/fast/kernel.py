@@ -122,6 +122,11 @@ def _ros34pw2() -> tuple[np.ndarray, float, int]:
 W_METHODS = {"ros2": _ros2(), "ros34pw2": _ros34pw2()}
 #: Reassociation lets LLVM vectorise the small dense loops (no NaN tests live there).
 LINEAR_ALGEBRA_FASTMATH = {"reassoc", "contract", "arcp"}
+# The small helpers that take arrays are inlined (``inline="always"``): each call of a
+# compiled function costs an atomic reference-count increment and decrement per array
+# argument, and those were about 40 % of a step's time (sampled with gdb: 370 pairs
+# per step).  rhs, solve and the Jacobians are not: inlining them too saves another
+# 10 % but takes the cold compilation from 16 s to 55 s.
 
 
 # -- components (scalar, the same equations as switchtwin.actuation) ---------------------
@@ -147,7 +152,7 @@ def unilateral(p, rate, k, c, eps):
     return max(k * smooth_ramp(p, eps) + c * rate * fade, 0.0)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def pin_force(offset, penetration, offset_rate, penetration_rate, cp):
     """Force of the pin on the hopper (lateral, vertical) [N]: contact.py's laws."""
     if cp[LAW_] == 0.0:
@@ -165,7 +170,7 @@ def pin_force(offset, penetration, offset_rate, penetration_rate, cp):
     return 0.0, 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def bearer_forces(loc, radius1, radius2, cp, out):
     """Forces at one bearer from its local kinematics.
 
@@ -227,7 +232,7 @@ def _unilateral_jac(p, rate, k, c, eps):
     return value, k * _ramp_slope(p, eps) + c * rate * fade_slope, c * fade
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def pin_force_jac(offset, penetration, offset_rate, penetration_rate, cp, jac):
     """:func:`pin_force` and its derivatives: jac[0, :] (lateral) and jac[1, :]
     (vertical) by (offset, penetration, offset rate, penetration rate)."""
@@ -264,7 +269,7 @@ def pin_force_jac(offset, penetration, offset_rate, penetration_rate, cp, jac):
     return 0.0, 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def bearer_jacobian(loc, radius1, radius2, cp, out, jac, pin_jac):
     """:func:`bearer_forces` and its Jacobian jac (6, 12) by the 12 local inputs."""
     for i in range(6):
@@ -330,7 +335,7 @@ def bearer_jacobian(loc, radius1, radius2, cp, out, jac, pin_jac):
         jac[row, 8 + 2 * j] += fy * jz - fz * jy
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def command(t, steps, duration, initial):
     """Sigmoid-shaped cam-angle command [rad] and its rate [rad/s] (command.py)."""
     angle, level, rate = initial, initial, 0.0
@@ -346,7 +351,7 @@ def command(t, steps, duration, initial):
     return angle, rate
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def drift_multiplier(t, drifts, d, parameter):
     """Product of the drift multipliers on drive ``d``'s parameter (0: R, 1: K_T)."""
     factor = 1.0
@@ -366,12 +371,13 @@ def _pi(error, integral, kp, ki, limit, feedforward):
     return output, error + (output - raw) / kp
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def drive_local(t, d, s, load_torque, drive, mode, ctl, reference, drifts, out):
     """d/dt of drive ``d``'s 8 local states s = [i, theta_M, omega_M, theta_C, omega_C,
     int e_theta, int e_omega, int e_i] under load torque T_L [N m]; returns the applied
     voltage [V].  The cascade of cascade.py, the drive of drive.py."""
     powered = mode[d, POWERED_] > 0.5
+    p = drive[d]
     frozen = mode[d, FROZEN_]
     current_reading = s[0] if powered else 0.0
     angle_reading = s[3] if frozen != frozen else frozen
@@ -380,7 +386,6 @@ def drive_local(t, d, s, load_torque, drive, mode, ctl, reference, drifts, out):
     current_ref, rate_w = _pi(speed_ref - s[2], s[6], ctl[KPW_], ctl[KIW_], ctl[ILIM_], 0.0)
     demand, rate_i = _pi(current_ref - current_reading, s[7], ctl[KPI_], ctl[KII_],
                          ctl[VSUP_], 0.0)
-    p = drive[d]
     resistance = p[R_]
     torque_constant = p[KT_]
     if drifts.shape[0]:
@@ -417,7 +422,7 @@ def _saturated(raw, limit):
     return raw > limit or raw < -limit
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def drive_jacobian(t, d, s, load_torque, drive, mode, ctl, reference, drifts, jac, grad):
     """d drive_local / d (s, T_L) analytically: jac (8, 9); grad is (4, 8) scratch.
 
@@ -427,8 +432,8 @@ def drive_jacobian(t, d, s, load_torque, drive, mode, ctl, reference, drifts, ja
         for j in range(9):
             jac[i, j] = 0.0
     powered = mode[d, POWERED_] > 0.5
-    frozen = mode[d, FROZEN_]
     p = drive[d]
+    frozen = mode[d, FROZEN_]
     kpp, kip, kpw, kiw, kpi, kii = ctl[KPP_], ctl[KIP_], ctl[KPW_], ctl[KIW_], ctl[KPI_], ctl[KII_]
     current_reading = s[0] if powered else 0.0
     angle_reading = s[3] if frozen != frozen else frozen
@@ -495,7 +500,7 @@ def drive_jacobian(t, d, s, load_torque, drive, mode, ctl, reference, drifts, ja
         jac[4, 8] = -1.0 / p[JC_]
 
 
-@njit(cache=True, error_model="numpy", fastmath=LINEAR_ALGEBRA_FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=LINEAR_ALGEBRA_FASTMATH, inline="always")
 def _ports(x, shapes, nm, rail, rates, out):
     """Port displacements (or rates) of ``rail``: shapes @ q."""
     offset = (2 * rail + (1 if rates else 0)) * nm
@@ -506,7 +511,7 @@ def _ports(x, shapes, nm, rail, rates, out):
         out[p] = total
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _bearer_inputs(b, nb, ua, ub, va, vb, x, drive_offset, loc):
     loc[0], loc[1] = ua[b], ua[nb + b]
     loc[2], loc[3] = ub[b], ub[nb + b]
@@ -518,7 +523,7 @@ def _bearer_inputs(b, nb, ua, ub, va, vb, x, drive_offset, loc):
         loc[9 + 2 * j] = x[base + 4]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _drive_inputs(x, d, nd, drive_offset, s):
     base = drive_offset + 5 * d
     for j in range(5):
@@ -529,7 +534,7 @@ def _drive_inputs(x, d, nd, drive_offset, s):
     s[7] = x[control + 2 * nd + d]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def mirror(z, nm, nd):
     """Copy rail A's modal values onto rail B's and each M1 drive's onto its M2 (the
     symmetric half of a state or a rate)."""
@@ -750,7 +755,7 @@ def jacobian_differences(t, x, shapes, drive, cp, ctl, steps, mode, drifts, work
                 drive_jac[d, row, 4] += drive_jac[d, row, 8] * bearer_jac[b, 4 + j, 9 + 2 * j]
 
 
-@njit(cache=True, error_model="numpy", fastmath=LINEAR_ALGEBRA_FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=LINEAR_ALGEBRA_FASTMATH, inline="always")
 def lu_factor_block(a, pivots, d, n):
     """In-place LU with partial pivoting of the leading n x n part of the block ``a[d]``
     (blocks of a 3-D array: no array views in the hot loop)."""
@@ -771,7 +776,7 @@ def lu_factor_block(a, pivots, d, n):
                 a[d, i, j] -= factor * a[d, k, j]
 
 
-@njit(cache=True, error_model="numpy", fastmath=LINEAR_ALGEBRA_FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=LINEAR_ALGEBRA_FASTMATH, inline="always")
 def lu_solve_block(a, pivots, d, b, offset, n):
     """Solve in place on ``b[offset: offset + n]`` with the factors of
     :func:`lu_factor_block`."""
