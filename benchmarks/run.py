@@ -7,13 +7,15 @@ Prints tables and writes JSON with:
 - compilation: the fast path's kernels compiled cold (an empty Numba cache) and
   loaded from the cache, each in a fresh process;
 - per bundled scenario: wall time of the fast path (median of ``--repeats`` runs
-  after a warm-up, one core, compilation excluded) and of the reference path
+  after a warm-up, one core, compilation excluded; its default W-method choice and
+  each W-method on its own) and of the reference path
   (SciPy Radau, rtol 1e-5), their ratio, the real-time factors, the accuracy of
   the fast path against the reference (max cam-angle and current differences,
   differences in peak current, settling time and final throw), and the reference
   against itself at rtol 1e-5 and 1e-7 (is it converged?);
 - cost growth of the fast path with the rail elements N (11, 33, 99, 330: set-up
-  and integration apart), with the bearers (3, 6, 12) and with simulated time;
+  and integration apart), with the bearers (3, 6, 12, all powered; each W-method)
+  and with simulated time;
 - the fault campaign of the speed issue (1000 runs; ``--quick``: a 100-run sample,
   extrapolated) on every core, with its table of settling time, peak current and
   throw per run (CSV next to the JSON);
@@ -41,12 +43,19 @@ import numpy as np
 
 from switchtwin.casestudy import report_scenario
 from switchtwin.design import Bearer, load_design
+from switchtwin.fast import FastSettings
 from switchtwin.scenarios import BUNDLED, load_scenario, run_scenario, scenario_system
 from switchtwin.simulate import SolverSettings
 
 FAST = SolverSettings(path="fast")
 REFERENCE = SolverSettings(path="reference", rtol=1e-5)
 TIGHT = SolverSettings(path="reference", rtol=1e-7)
+
+
+def kernel_methods() -> tuple[str, ...]:
+    from switchtwin.fast import kernel
+
+    return tuple(kernel.W_METHODS)
 
 
 def timed(function, repeats: int, warm_up: bool = True):
@@ -232,6 +241,8 @@ def main(argv: list[str]) -> int:
             "fast": {"integration_wall_s": integration, "run_wall_s": fast_wall,
                      "real_time_factor": scenario.duration / integration,
                      "steps": fast.result.attrs["solver_steps"],
+                     "rejected": fast.result.attrs["solver_rejected"],
+                     "methods": fast.result.attrs["solver_methods"],
                      "symmetric_segments": fast.result.attrs["solver_symmetric_segments"]},
             "reference": {"integration_wall_s": reference_integration,
                           "run_wall_s": reference_wall,
@@ -249,6 +260,22 @@ def main(argv: list[str]) -> int:
               f"{diff['max_current_difference_A']:.4f} A, settling "
               f"{1e3 * diff['settling_time_difference_s']:.1f} ms, throw "
               f"{diff['final_throw_difference_mm']:.4f} mm")
+        entry["fast_by_method"] = {}
+        for method in kernel_methods():
+            settings = dataclasses.replace(FAST, fast=FastSettings(method=method))
+            walls = [solver_wall(run_scenario(design, scenario, settings, system=system))
+                     for _ in range(repeats)]
+            run = run_scenario(design, scenario, settings, system=system)
+            entry["fast_by_method"][method] = {
+                "integration_wall_s": statistics.median(walls),
+                "steps": run.result.attrs["solver_steps"],
+                "rejected": run.result.attrs["solver_rejected"],
+                "vs_reference": accuracy(run, reference)}
+            got = entry["fast_by_method"][method]
+            print(f"{'':14s} {method:8s} {1e3 * got['integration_wall_s']:6.1f} ms, "
+                  f"{got['steps']:5.0f} steps ({got['rejected']:.0f} rejected), cam "
+                  f"{got['vs_reference']['max_cam_angle_difference_deg']:.4f} deg, current "
+                  f"{got['vs_reference']['max_current_difference_A']:.4f} A")
         self_check = entry["reference_vs_tight"]
         print(f"{'':14s} reference 1e-5 vs 1e-7: cam "
               f"{self_check['max_cam_angle_difference_deg']:.2g} deg, current "
@@ -277,17 +304,24 @@ def main(argv: list[str]) -> int:
               f"{system.rail.n_modes} modes per rail, {steps:.0f} steps")
     output["scaling"]["bearers"] = {}
     for count in (3, 6, 12):
+        # Every bearer powered (an unpowered one would switch the default method).
         many = with_bearers(design, count)
-        system = scenario_system(many, forward)
-        _, wall = timed(lambda d=many, s=system: solver_wall(
-            run_scenario(d, forward, FAST, system=s)), repeats)
-        steps = run_scenario(many, forward, FAST, system=system).result.attrs[
-            "solver_steps"]
-        output["scaling"]["bearers"][count] = {"integration_s": wall, "steps": steps,
-                                               "per_step_us": 1e6 * wall / steps,
-                                               "states": system.n_states}
-        print(f"  bearers {count:2d}: integration {1e3 * wall:6.1f} ms, {steps:.0f} steps, "
-              f"{1e6 * wall / steps:.1f} us per step, {system.n_states} states")
+        powered = dataclasses.replace(forward, powered_bearers=tuple(b.name
+                                                                     for b in many.bearers))
+        system = scenario_system(many, powered)
+        entry = {"states": system.n_states}
+        for method in kernel_methods():
+            settings = dataclasses.replace(FAST, fast=FastSettings(method=method))
+            _, wall = timed(lambda d=many, sc=powered, s=system, st=settings: solver_wall(
+                run_scenario(d, sc, st, system=s)), repeats)
+            attrs = run_scenario(many, powered, settings, system=system).result.attrs
+            attempts = attrs["solver_steps"] + attrs["solver_rejected"]
+            entry[method] = {"integration_s": wall, "steps": attrs["solver_steps"],
+                             "attempts": attempts, "per_attempt_us": 1e6 * wall / attempts}
+            print(f"  bearers {count:2d}, {method:8s}: integration {1e3 * wall:6.1f} ms, "
+                  f"{attempts:.0f} step attempts, {1e6 * wall / attempts:.1f} us per attempt, "
+                  f"{system.n_states} states")
+        output["scaling"]["bearers"][count] = entry
     output["scaling"]["simulated_time"] = {}
     for trips in (1, 2, 4):
         # Round trips of 6 s each: 0 -> 180 deg at 6k + 1 s, back at 6k + 4 s.
@@ -311,12 +345,14 @@ def main(argv: list[str]) -> int:
           f"throws completed; table {c['table']}")
 
     output["profile"] = kernel_profile(design)
-    normal_steps = output["scenarios"]["normal"]["fast"]["steps"]
-    output["profile"]["normal_us_per_step"] = (
-        1e6 * output["scenarios"]["normal"]["fast"]["integration_wall_s"] / normal_steps)
+    normal = output["scenarios"]["normal"]["fast"]
+    output["profile"]["normal_us_per_step"] = 1e6 * normal["integration_wall_s"] / normal["steps"]
+    output["profile"]["normal_us_per_attempt"] = (1e6 * normal["integration_wall_s"]
+                                                  / (normal["steps"] + normal["rejected"]))
     print("kernel profile [us per call]: " + ", ".join(
         f"{k[:-3]} {v:.2f}" for k, v in output["profile"].items() if k.endswith("_us")))
-    print(f"normal: {output['profile']['normal_us_per_step']:.1f} us per step; steps limited "
+    print(f"normal: {output['profile']['normal_us_per_step']:.1f} us per accepted step, "
+          f"{output['profile']['normal_us_per_attempt']:.1f} us per attempt; steps limited "
           f"by {output['profile']['normal_limiting_states']}")
     out.write_text(json.dumps(output, indent=2, default=float))
     print(f"written: {out}")
