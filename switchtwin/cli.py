@@ -71,6 +71,7 @@ def _save_figure(figure, path: Path) -> Path:
 def _run(arguments: argparse.Namespace) -> int:
     from switchtwin.casestudy import run_case_study
     from switchtwin.design import load_design
+    from switchtwin.fast import FastSettings
     from switchtwin.report import case_study_to_dict, render_case_study
     from switchtwin.scenarios import BUNDLED, load_scenario
     from switchtwin.simulate import SolverSettings
@@ -79,7 +80,7 @@ def _run(arguments: argparse.Namespace) -> int:
     names = arguments.scenario or list(BUNDLED)
     scenarios = [load_scenario(name) for name in names]
     settings = SolverSettings(rtol=arguments.rtol, output_step=arguments.output_step,
-                              path=arguments.path)
+                              path=arguments.path, fast=FastSettings(method=arguments.method))
     if arguments.path == "fast" and not arguments.json:
         from switchtwin.fast import compile_kernels
 
@@ -245,6 +246,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--path", choices=("fast", "reference"), default="fast",
                      help="integration path: the compiled fast path (default) or the "
                      "reference solver (SciPy Radau)")
+    run.add_argument("--method", choices=("auto", "ros2", "ros34pw2"), default="auto",
+                     help="the fast path's W-method: ROS34PW2 while every drive is powered "
+                     "and reads its angle, else ROS2 (auto, default), or one of them")
     run.add_argument("--rtol", type=float, default=1e-5,
                      help="relative tolerance of the reference solver (default 1e-5)")
     run.add_argument("--output-step", type=float, default=2e-3,

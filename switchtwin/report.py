@@ -191,7 +191,9 @@ def solver_summary(run) -> str:
     """Which path integrated a run, its wall time and the real-time factor."""
     attrs = run.result.attrs
     wall = float(attrs.get("solver_wall_s", float("nan")))
-    text = (f"{attrs.get('solver_path', 'reference')} path, {1e3 * wall:.0f} ms wall for "
+    methods = attrs.get("solver_methods")
+    text = (f"{attrs.get('solver_path', 'reference')} path"
+            f"{f' ({methods.upper()})' if methods else ''}, {1e3 * wall:.0f} ms wall for "
             f"{run.scenario.duration:g} s simulated ({run.scenario.duration / wall:.0f}x real "
             f"time)")
     if "solver_steps" in attrs:

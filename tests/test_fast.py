@@ -286,7 +286,10 @@ def test_auto_picks_the_method_by_the_drives_health(system) -> None:
         (SensorFreeze("B2M1", 1.7), (), ("B2M1",)),
         (ParameterDrift("B1M2", "resistance", 1.2, 1.6, 0.4), (), ()))])
 def test_fast_path_matches_the_reference_with_faults(fault, dragged, runaway) -> None:
-    _compare(forward(faults=(fault,)), dragged, runaway)
+    run = _compare(forward(faults=(fault,)), dragged, runaway)
+    # ROS34PW2 until an unpowered drive or a frozen sensor, then ROS2.
+    sick = isinstance(fault, (PowerLoss, SensorFreeze))
+    assert run.result.attrs["solver_methods"] == ("ros2, ros34pw2" if sick else "ros34pw2")
 
 
 def test_the_symmetric_half_reproduces_the_whole_switch() -> None:

@@ -220,12 +220,15 @@ def test_cli_runs_a_user_scenario_file(tmp_path: Path) -> None:
                     '[[commands]]\ntime_s = 1.0\nangle_deg = 180.0\n')
     completed = subprocess.run([sys.executable, "-m", "switchtwin", "run", "--scenario",
                                 str(path), "--no-sweep", "--no-plot", "--out", str(tmp_path),
-                                "--json"], capture_output=True, text=True, check=False)
+                                "--method", "ros2", "--json"],
+                               capture_output=True, text=True, check=False)
     assert completed.returncode == 0, completed.stderr
     data = json.loads(completed.stdout)
     assert data["passed"] and data["scenarios"][0]["name"] == "mine"
     assert (tmp_path / "results" / "mine.nc").is_file()
-    assert (tmp_path / "report.txt").read_text().count("pass") > 5
+    report = (tmp_path / "report.txt").read_text()
+    assert report.count("pass") > 5
+    assert "fast path (ROS2)" in report
 
 
 def test_cli_scenario_error_is_one_line(tmp_path: Path) -> None:
