@@ -56,12 +56,12 @@ class FastSettings:
     ``method``: the W-method (:data:`switchtwin.fast.kernel.W_METHODS`), or ``"auto"``:
     ROS34PW2 (order 3) while every drive is powered and reads its cam angle, ROS2
     (order 2) in a segment with an unpowered drive or a frozen sensor.  An unpowered
-    drive dragged by the rails creeps to rest under Coulomb friction, and where it
-    stops is ill-conditioned: ROS2's pessimistic order-1 error estimate holds it to the
-    reference (0.009 deg), ROS34PW2's order-2 estimate lets it drift by 0.1-0.2 deg
-    (measured, ``bearer1-fails``).  A frozen sensor makes its drive run away to
-    hundreds of amperes, where ROS34PW2 is 0.21 % of the peak current off the
-    reference and ROS2 0.1 %.
+    cam that the rail lets go of coasts to rest against little friction, so where it
+    stops grows with the square of its speed at release: in ``bearer1-fails`` ROS34PW2
+    releases B1's cams 5 % fast and they end 0.2 deg off the reference, while ROS2's
+    pessimistic order-1 estimate holds them to 0.009 deg (measured).  A frozen sensor
+    makes its drive run away to hundreds of amperes, where ROS34PW2 is 0.21 % of the
+    peak current off the reference and ROS2 0.1 %.
     ``jacobian_every`` (how many accepted steps W, the local Jacobians, is kept for),
     ``filtered_error`` (whether the error estimate is filtered through
     (I - gamma h W)^-1) and ``max_step`` (the largest step [s]) default to the method's
