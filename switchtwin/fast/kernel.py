@@ -512,6 +512,15 @@ def _ports(x, shapes, nm, rail, rates, out):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _all_ports(x, shapes, nm, ua, ub, va, vb):
+    """Both rails' port displacements (ua, ub) and rates (va, vb)."""
+    _ports(x, shapes, nm, 0, False, ua)
+    _ports(x, shapes, nm, 1, False, ub)
+    _ports(x, shapes, nm, 0, True, va)
+    _ports(x, shapes, nm, 1, True, vb)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _bearer_inputs(b, nb, ua, ub, va, vb, x, drive_offset, loc):
     loc[0], loc[1] = ua[b], ua[nb + b]
     loc[2], loc[3] = ub[b], ub[nb + b]
@@ -679,10 +688,7 @@ def jacobian(t, x, shapes, drive, cp, ctl, steps, mode, drifts, work, bearer_jac
     drive_offset = 4 * nm
     ua, ub, va, vb = work[0], work[1], work[2], work[3]
     loc, base_out, s, reference = work[4], work[5], work[6], work[8]
-    _ports(x, shapes, nm, 0, False, ua)
-    _ports(x, shapes, nm, 1, False, ub)
-    _ports(x, shapes, nm, 0, True, va)
-    _ports(x, shapes, nm, 1, True, vb)
+    _all_ports(x, shapes, nm, ua, ub, va, vb)
     reference[0], reference[1] = command(t, steps, ctl[CMD_T_], ctl[CMD_0_])
     for b in range(nb):
         _bearer_inputs(b, nb, ua, ub, va, vb, x, drive_offset, loc)
@@ -709,10 +715,7 @@ def jacobian_differences(t, x, shapes, drive, cp, ctl, steps, mode, drifts, work
     ua, ub, va, vb = work[0], work[1], work[2], work[3]
     loc, base_out, trial_out = work[4], work[5], work[9]
     s, ds, ds_trial, reference = work[6], work[7], work[10], work[8]
-    _ports(x, shapes, nm, 0, False, ua)
-    _ports(x, shapes, nm, 1, False, ub)
-    _ports(x, shapes, nm, 0, True, va)
-    _ports(x, shapes, nm, 1, True, vb)
+    _all_ports(x, shapes, nm, ua, ub, va, vb)
     reference[0], reference[1] = command(t, steps, ctl[CMD_T_], ctl[CMD_0_])
     for b in range(nb):
         _bearer_inputs(b, nb, ua, ub, va, vb, x, drive_offset, loc)
@@ -1032,7 +1035,7 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
     ks = np.zeros((n_stages, n))
     # The states a step combines: on a symmetric half, not rail B's modes.
     ranges = ((0, 2 * nm if half else 4 * nm), (4 * nm, n))
-    k2 = np.zeros(n)
+    estimate = np.zeros(n)
     stage = np.zeros(n)
     y_new = np.zeros(n)
     f_t = np.empty(n)
@@ -1123,18 +1126,18 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
         if half:
             mirror(y_new, nm, nd)
         if filtered:
-            solve(mu, stage, k2, omega2, shapes, fac, flex, drive_lu, drive_piv, drive_w,
-                  port_m, port_n, port_a, port_piv, bearer_jac, solve_work, half)
+            solve(mu, stage, estimate, omega2, shapes, fac, flex, drive_lu, drive_piv,
+                  drive_w, port_m, port_n, port_a, port_piv, bearer_jac, solve_work, half)
         else:
             for lo, hi in ranges:
                 for m in range(lo, hi):
-                    k2[m] = stage[m]
+                    estimate[m] = stage[m]
         error = 0.0
         worst = 0
         for lo, hi in ranges:
             for i in range(lo, hi):
                 scale = atol[i] + rtol[i] * max(abs(y[i]), abs(y_new[i]))
-                e = abs(k2[i]) / scale
+                e = abs(estimate[i]) / scale
                 if e > error:
                     error = e
                     worst = i
