@@ -41,10 +41,10 @@ class NotSupportedError(SwitchtwinError):
 #: estimate is filtered, and the largest step [s].  Measured on the bundled scenarios
 #: against the reference: ROS2's order-1 estimate is filtered so that the stiff,
 #: decaying components do not count, and a W 3 steps old costs it little; steps over
-#: 0.05 s double its current errors.  ROS34PW2 rejects 6 steps in 10 with a W one step
-#: old (the current loop answering a load change) and 1 in 10 with a fresh one;
-#: filtering its estimate hides current errors (0.08 A against 0.01 A in ``normal``);
-#: 0.25-s steps through the holds cost it no accuracy.
+#: 0.05 s double its current errors.  ROS34PW2 with W kept for 3 steps rejects 586 of
+#: 1568 tries in ``normal`` (mostly the second step on a W, the current loop answering a
+#: load change), with a fresh W 91 of 790; filtering its estimate hides current errors
+#: (0.08 A against 0.01 A); 0.25-s steps through the holds cost it no accuracy.
 METHOD_DEFAULTS = {"ros2": (3, True, 0.05), "ros34pw2": (1, False, 0.25)}
 METHODS = ("auto", *kernel.W_METHODS)
 
@@ -70,10 +70,9 @@ class FastSettings:
     The rest: relative tolerance, a scale on the system's absolute tolerances
     (:meth:`SwitchSystem.absolute_tolerance`; see :meth:`FastPath.tolerances`, with
     ``rate_factor`` and ``current_factor``), the first step of each segment [s], the
-    most steps one segment may try (a guard against dynamics
-    that switch faster than they can be resolved), and whether to integrate a
-    symmetric switch (identical rails and drive pairs, symmetric mode and state) on its
-    symmetric half."""
+    most steps one segment may try (a guard against dynamics that switch faster than
+    they can be resolved), and whether to integrate a symmetric switch (identical rails
+    and drive pairs, symmetric mode and state) on its symmetric half."""
 
     rtol: float = 1e-3
     atol_scale: float = 50.0
@@ -100,6 +99,15 @@ class FastSettings:
         require_int_range("solver.fast_max_steps", self.max_steps, 1, 10**9)
         require_positive("solver.fast_rate_factor", self.rate_factor)
         require_positive("solver.fast_current_factor", self.current_factor)
+
+
+    def for_method(self, method: str) -> tuple[int, bool, float]:
+        """(accepted steps W is kept for, filtered error estimate, largest step [s]) of
+        ``method``: its own (:data:`METHOD_DEFAULTS`) where these settings leave them."""
+        keep, filtered, max_step = METHOD_DEFAULTS[method]
+        return (keep if self.jacobian_every is None else self.jacobian_every,
+                filtered if self.filtered_error is None else self.filtered_error,
+                max_step if self.max_step is None else self.max_step)
 
 
 class FastPath:
@@ -314,13 +322,7 @@ class FastPath:
             method = self.method_for(settings, packed)
             methods.add(method)
             table, gamma, order = kernel.W_METHODS[method]
-            keep, filtered, max_step = METHOD_DEFAULTS[method]
-            if settings.max_step is not None:
-                max_step = settings.max_step
-            if settings.jacobian_every is not None:
-                keep = settings.jacobian_every
-            if settings.filtered_error is not None:
-                filtered = settings.filtered_error
+            keep, filtered, max_step = settings.for_method(method)
             count, step = kernel.integrate_segment(
                 start, end, x, settings.initial_step, local, states[row:row + local.size], 0,
                 rtol, atol, max_step, keep, settings.max_steps,
