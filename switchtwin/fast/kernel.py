@@ -1033,8 +1033,6 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
     f1 = np.empty(n)
     n_stages = tableau.shape[0]
     ks = np.zeros((n_stages, n))
-    # The states a step combines: on a symmetric half, not rail B's modes.
-    ranges = ((0, 2 * nm if half else 4 * nm), (4 * nm, n))
     estimate = np.zeros(n)
     stage = np.zeros(n)
     y_new = np.zeros(n)
@@ -1075,72 +1073,57 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
         # The stages, in transformed variables (no products with W):
         #   (I - gamma h W) K_i = f(t + alpha_i h, y + h sum_j A_ij K_j)
         #                         + sum_j C_ij K_j + gamma_i h f_t
-        # On a symmetric half rail B's modes are not combined (solve reads rail A's
-        # and mirrors its result; rhs reads the mirrored state).
         for i in range(n_stages):
             if i == 0:
                 g = tableau[0, T_GAMMA] * h
-                for lo, hi in ranges:
-                    for m in range(lo, hi):
-                        stage[m] = f0[m] + g * f_t[m]
+                for m in range(n):
+                    stage[m] = f0[m] + g * f_t[m]
             else:
-                for lo, hi in ranges:
-                    for m in range(lo, hi):
-                        y_new[m] = y[m]
+                for m in range(n):
+                    y_new[m] = y[m]
                 for j in range(i):
                     a = h * tableau[i, T_A + j]
                     if a != 0.0:
-                        for lo, hi in ranges:
-                            for m in range(lo, hi):
-                                y_new[m] += a * ks[j, m]
-                if half:
-                    mirror(y_new, nm, nd)
+                        for m in range(n):
+                            y_new[m] += a * ks[j, m]
                 rhs(t + tableau[i, T_ALPHA] * h, y_new, f1, omega2, damping, gravity, shapes,
                     drive, cp, ctl, steps, mode, drifts, work, forces, torques, half)
                 stats[RHS_] += 1
                 g = tableau[i, T_GAMMA] * h
-                for lo, hi in ranges:
-                    for m in range(lo, hi):
-                        stage[m] = f1[m] + g * f_t[m]
+                for m in range(n):
+                    stage[m] = f1[m] + g * f_t[m]
                 for j in range(i):
                     c = tableau[i, T_A + n_stages + j]
                     if c != 0.0:
-                        for lo, hi in ranges:
-                            for m in range(lo, hi):
-                                stage[m] += c * ks[j, m]
+                        for m in range(n):
+                            stage[m] += c * ks[j, m]
             solve(mu, stage, ks[i], omega2, shapes, fac, flex, drive_lu, drive_piv, drive_w,
                   port_m, port_n, port_a, port_piv, bearer_jac, solve_work, half)
         # The solution and its difference from the embedded one (filtered, if asked,
         # through (I - gamma h W)^-1 so that stiff, decaying components do not count).
-        for lo, hi in ranges:
-            for m in range(lo, hi):
-                y_new[m] = y[m]
-                stage[m] = 0.0
+        for m in range(n):
+            y_new[m] = y[m]
+            stage[m] = 0.0
         for j in range(n_stages):
             b = h * tableau[j, T_WEIGHT]
             e = h * tableau[j, T_ERROR]
-            for lo, hi in ranges:
-                for m in range(lo, hi):
-                    y_new[m] += b * ks[j, m]
-                    stage[m] += e * ks[j, m]
-        if half:
-            mirror(y_new, nm, nd)
+            for m in range(n):
+                y_new[m] += b * ks[j, m]
+                stage[m] += e * ks[j, m]
         if filtered:
             solve(mu, stage, estimate, omega2, shapes, fac, flex, drive_lu, drive_piv,
                   drive_w, port_m, port_n, port_a, port_piv, bearer_jac, solve_work, half)
         else:
-            for lo, hi in ranges:
-                for m in range(lo, hi):
-                    estimate[m] = stage[m]
+            for m in range(n):
+                estimate[m] = stage[m]
         error = 0.0
         worst = 0
-        for lo, hi in ranges:
-            for i in range(lo, hi):
-                scale = atol[i] + rtol[i] * max(abs(y[i]), abs(y_new[i]))
-                e = abs(estimate[i]) / scale
-                if e > error:
-                    error = e
-                    worst = i
+        for i in range(n):
+            scale = atol[i] + rtol[i] * max(abs(y[i]), abs(y_new[i]))
+            e = abs(estimate[i]) / scale
+            if e > error:
+                error = e
+                worst = i
         if not error <= 1.0:                      # also catches NaN
             stats[REJECTED_] += 1
             if stats.size > LIMITED_ + n + worst:
