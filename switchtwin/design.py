@@ -7,12 +7,15 @@ names the field (as written in the file) and the allowed range.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from switchtwin.actuation.contact import DeckSupport, HopperLink, PaperLaw, PinInSlot
-from switchtwin.actuation.drive import DriveParameters
+from switchtwin.parts.deck import DeckSupport
+from switchtwin.parts.drive import DriveParameters
+from switchtwin.parts.hopper import HopperLink
+from switchtwin.parts.paper_contact import PaperLaw
+from switchtwin.parts.pin_in_slot import PinInSlot
 from switchtwin.control.cascade import CascadeGains
 from switchtwin.errors import InputError, require_int_range
 from switchtwin.rail import MAX_ELEMENTS, ClampedRail, RailSection
@@ -33,8 +36,9 @@ BUNDLED = {"repoint": "repoint.toml"}
 CONTACT_LAWS = ("pin-in-slot", "paper")
 #: Rail bases a design may name.
 RAIL_BASES = ("reduced", "full")
-#: Largest number of bearers a design may have.
+#: Largest number of bearers and of rails a design may have.
 MAX_BEARERS = 64
+MAX_RAILS = 8
 
 
 @dataclass(frozen=True)
@@ -64,14 +68,42 @@ class RailDesign:
 
 
 @dataclass(frozen=True)
+class RailSpec:
+    """One rail of the switch: its name and its design."""
+
+    name: str
+    rail: RailDesign
+
+
+@dataclass(frozen=True)
 class Bearer:
     """An actuator bearer: name, position x [m] from the clamp, cam radius r [m]
-    (throw 2 r, lift r) and the clearance its lift must exceed [m]."""
+    (throw 2 r, lift r: the default of its drives' cams), the clearance its lift must
+    exceed [m], the rails it acts on, whether it has a deck under each rail node and a
+    hopper linking its rails' nodes."""
 
     name: str
     position: float
     cam_radius: float
     required_clearance: float
+    rails: tuple[str, ...] = ("A", "B")
+    deck: bool = True
+    hopper: bool = True
+
+
+@dataclass(frozen=True)
+class DriveSpec:
+    """One drive (motor, gearhead, cam): its name (e.g. "B1M1"), the bearer it sits on,
+    the rail its cam acts on, its parameters that differ from the design's shared
+    ``[drive]`` (field name, SI value) and its cam's radii [m] (None: the bearer's
+    cam radius; the vertical radius defaults to the lateral one)."""
+
+    name: str
+    bearer: str
+    rail: str
+    overrides: tuple[tuple[str, float], ...] = ()
+    cam_lateral_radius: float | None = None
+    cam_vertical_radius: float | None = None
 
 
 @dataclass(frozen=True)
@@ -110,6 +142,15 @@ class Design:
     controllers: dict[str, ControllerDesign]
     default_controller: str
     source: str
+    rails: tuple[RailSpec, ...] = ()
+    drives: tuple[DriveSpec, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not self.rails:
+            object.__setattr__(self, "rails", (RailSpec("A", self.rail),
+                                               RailSpec("B", self.rail)))
+        if not self.drives:
+            object.__setattr__(self, "drives", default_drives(self.bearers))
 
     def controller(self, name: str | None = None) -> ControllerDesign:
         """The named controller, or the design's default one."""
@@ -127,8 +168,44 @@ class Design:
 
     @property
     def drive_names(self) -> tuple[str, ...]:
-        """Drive names B{b}M{s}: M1 on rail A's side, M2 on rail B's, bearer by bearer."""
-        return tuple(f"{b.name}M{side}" for b in self.bearers for side in (1, 2))
+        """Drive names, in order (by default B{b}M{k}: M1 on the bearer's first rail, M2 on
+        its second)."""
+        return tuple(drive.name for drive in self.drives)
+
+    @property
+    def rail_names(self) -> tuple[str, ...]:
+        return tuple(rail.name for rail in self.rails)
+
+    def drive_parameters(self, drive: DriveSpec | str) -> DriveParameters:
+        """A drive's parameters: the shared ``[drive]`` with its own values."""
+        spec = drive if isinstance(drive, DriveSpec) else self.drive_spec(drive)
+        return replace(self.drive, **dict(spec.overrides)) if spec.overrides else self.drive
+
+    def drive_spec(self, name: str) -> DriveSpec:
+        for spec in self.drives:
+            if spec.name == name:
+                return spec
+        raise InputError("drive", name, f"one of {list(self.drive_names)}")
+
+    def cam_radii(self, drive: DriveSpec | str) -> tuple[float, float]:
+        """A drive's cam radii (lateral, vertical) [m]."""
+        spec = drive if isinstance(drive, DriveSpec) else self.drive_spec(drive)
+        lateral = (self.bearer(spec.bearer).cam_radius if spec.cam_lateral_radius is None
+                   else spec.cam_lateral_radius)
+        vertical = lateral if spec.cam_vertical_radius is None else spec.cam_vertical_radius
+        return lateral, vertical
+
+    def rail_design(self, name: str) -> RailDesign:
+        for spec in self.rails:
+            if spec.name == name:
+                return spec.rail
+        raise InputError("rail", name, f"one of {list(self.rail_names)}")
+
+
+def default_drives(bearers: tuple[Bearer, ...]) -> tuple[DriveSpec, ...]:
+    """One drive per bearer and rail it acts on: B{b}M{k} on its k-th rail."""
+    return tuple(DriveSpec(f"{b.name}M{k + 1}", b.name, rail)
+                 for b in bearers for k, rail in enumerate(b.rails))
 
 
 _SECTION_KEYS = {
@@ -179,28 +256,160 @@ def _rail(table: Table) -> RailDesign:
     return RailDesign(length, elements, section, RailDamping(*ratios), gravity)
 
 
-def _bearers(entries: Any, rail: RailDesign) -> tuple[Bearer, ...]:
+def _name(table: Table, key: str, taken: set[str], what: str) -> str:
+    name = table.take(key)
+    if not isinstance(name, str) or not name.strip():
+        raise InputError(table.field(key), name, "a non-empty string")
+    if name in taken:
+        raise InputError(table.field(key), name, f"a name not used by another {what}")
+    return name
+
+
+def _rails(entries: Any, shared: RailDesign, rail_data: dict[str, Any]
+           ) -> tuple[RailSpec, ...]:
+    """The [[rails]] list (default: rails A and B, both the [rail] table); each entry
+    names a rail and may override any key of [rail]."""
+    if entries is None:
+        return (RailSpec("A", shared), RailSpec("B", shared))
+    if not isinstance(entries, list) or not 1 <= len(entries) <= MAX_RAILS:
+        raise InputError("rails", entries, f"a list of 1 to {MAX_RAILS} [[rails]] tables")
+    rails: list[RailSpec] = []
+    for index, entry in enumerate(entries):
+        table = Table(entry, f"rails[{index}]")
+        name = _name(table, "name", {r.name for r in rails}, "rail")
+        overrides = {key: value for key, value in table.data.items() if key != "name"}
+        if not overrides:
+            rails.append(RailSpec(name, shared))
+            continue
+        merged = {**rail_data, **overrides}
+        if "damping" in overrides and isinstance(overrides["damping"], dict):
+            merged["damping"] = {**rail_data["damping"], **overrides["damping"]}
+        rails.append(RailSpec(name, _rail(Table(merged, table.path))))
+    return tuple(rails)
+
+
+def _bearers(entries: Any, rails: tuple[RailSpec, ...]) -> tuple[Bearer, ...]:
     if not isinstance(entries, list) or not 1 <= len(entries) <= MAX_BEARERS:
         raise InputError("bearers", entries, f"a list of 1 to {MAX_BEARERS} [[bearers]] tables")
-    probe = rail.build()
+    probes = {spec.name: spec.rail.build() for spec in rails}
+    names = [spec.name for spec in rails]
     bearers: list[Bearer] = []
     for index, entry in enumerate(entries):
         table = Table(entry, f"bearers[{index}]")
-        name = table.take("name")
-        if not isinstance(name, str) or not name.strip():
-            raise InputError(table.field("name"), name, "a non-empty string")
-        if name in {b.name for b in bearers}:
-            raise InputError(table.field("name"), name, "a name not used by another bearer")
+        name = _name(table, "name", {b.name for b in bearers}, "bearer")
+        on = names
+        if "rails" in table.data:
+            on = table.take("rails")
+            if (not isinstance(on, list) or not on or len(set(on)) != len(on)
+                    or any(rail not in names for rail in on)):
+                raise InputError(table.field("rails"), on,
+                                 f"a non-empty list of distinct rail names from {names}")
         position_field = table.field("position_mm")
-        node = probe.node_at(table.number("position_mm") * MM, field=position_field)
-        if node in {probe.node_at(b.position) for b in bearers}:
-            raise InputError(position_field, table.data["position_mm"],
-                             "a node not used by another bearer")
+        position = table.number("position_mm") * MM
+        nodes = {}
+        for rail in on:
+            probe = probes[rail]
+            node = probe.node_at(position, field=position_field)
+            if any(rail in b.rails and probe.node_at(b.position) == node for b in bearers):
+                raise InputError(position_field, table.data["position_mm"],
+                                 f"a node of rail {rail} not used by another bearer")
+            nodes[rail] = node
+        exact = float(probes[on[0]].positions[nodes[on[0]]])
         radius = table.positive("cam_radius_mm", "mm") * MM
         clearance = table.nonnegative("required_clearance_mm", "mm") * MM
+        deck = table.boolean("deck") if "deck" in table.data else True
+        hopper = table.boolean("hopper") if "hopper" in table.data else len(on) > 1
+        if hopper and len(on) < 2:
+            raise InputError(table.field("hopper"), True,
+                             "false for a bearer on one rail (a hopper links two rails)")
         table.finish()
-        bearers.append(Bearer(name, float(probe.positions[node]), radius, clearance))
+        bearers.append(Bearer(name, exact, radius, clearance, tuple(on), deck, hopper))
     return tuple(bearers)
+
+
+#: [drive] keys a [[drives]] entry may override, with their SI factors and checks.
+_DRIVE_KEYS = {
+    "resistance_ohm": ("resistance", 1.0, "ohm"),
+    "inductance_mH": ("inductance", MH, "mH"),
+    "torque_constant_Nm_per_A": ("torque_constant", 1.0, "N m/A"),
+    "back_emf_V_s_per_rad": ("back_emf_constant", 1.0, "V s/rad"),
+    "motor_inertia_kg_cm2": ("motor_inertia", KG_CM2, "kg cm^2"),
+    "gearhead_inertia_kg_cm2": ("gearhead_inertia", KG_CM2, "kg cm^2"),
+    "motor_damping_Nm_s_per_rad": ("motor_damping", 1.0, "N m s/rad"),
+    "gearhead_damping_Nm_s_per_rad": ("gearhead_damping", 1.0, "N m s/rad"),
+    "gear_ratio": ("gear_ratio", 1.0, ""),
+    "gearhead_stiffness_Nm_per_rad": ("gearhead_stiffness", 1.0, "N m/rad"),
+    "cam_inertia_kg_m2": ("cam_inertia", 1.0, "kg m^2"),
+    "cam_damping_Nm_s_per_rad": ("cam_damping", 1.0, "N m s/rad"),
+    "gearhead_coulomb_torque_Nm": ("gearhead_coulomb_torque", 1.0, "N m"),
+    "friction_speed_rad_s": ("friction_speed", 1.0, "rad/s"),
+    "brake_torque_Nm": ("brake_torque", 1.0, "N m"),
+}
+_POSITIVE_DRIVE = {"resistance", "inductance", "torque_constant", "back_emf_constant",
+                   "motor_inertia", "gear_ratio", "gearhead_stiffness", "cam_inertia",
+                   "friction_speed"}
+
+
+def _drives(entries: Any, bearers: tuple[Bearer, ...], shared: DriveParameters,
+            cam_clearance: float) -> tuple[DriveSpec, ...]:
+    """The [[drives]] list (default: one drive per bearer and rail it acts on)."""
+    if entries is None:
+        drives = default_drives(bearers)
+    else:
+        if not isinstance(entries, list) or len(entries) > 2 * MAX_BEARERS * MAX_RAILS:
+            raise InputError("drives", entries, "a list of [[drives]] tables")
+        by_name = {b.name: b for b in bearers}
+        specs: list[DriveSpec] = []
+        for index, entry in enumerate(entries):
+            table = Table(entry, f"drives[{index}]")
+            bearer_name = table.take("bearer")
+            if bearer_name not in by_name:
+                raise InputError(table.field("bearer"), bearer_name,
+                                 f"the name of a bearer, one of {sorted(by_name)}")
+            bearer = by_name[bearer_name]
+            rail = table.take("rail")
+            if rail not in bearer.rails:
+                raise InputError(table.field("rail"), rail,
+                                 f"a rail that {bearer_name} acts on, one of {list(bearer.rails)}")
+            if any(s.bearer == bearer_name and s.rail == rail for s in specs):
+                raise InputError(table.field("rail"), rail,
+                                 f"a rail of {bearer_name} that has no drive yet (one cam per "
+                                 f"rail node)")
+            default = f"{bearer_name}M{bearer.rails.index(rail) + 1}"
+            name = (_name(table, "name", {s.name for s in specs}, "drive")
+                    if "name" in table.data else default)
+            if name in {s.name for s in specs}:
+                raise InputError(table.field("name"), name, "a name not used by another drive")
+            lateral = vertical = None
+            if "cam_radius_mm" in table.data:
+                lateral = table.positive("cam_radius_mm", "mm") * MM
+            if "cam_vertical_radius_mm" in table.data:
+                vertical = table.positive("cam_vertical_radius_mm", "mm") * MM
+            overrides = []
+            for key in [k for k in table.data if k not in table.used]:
+                if key not in _DRIVE_KEYS:
+                    continue
+                attribute, factor, unit = _DRIVE_KEYS[key]
+                value = (table.positive(key, unit) if attribute in _POSITIVE_DRIVE
+                         else table.nonnegative(key, unit))
+                overrides.append((attribute, value * factor))
+            table.finish()
+            specs.append(DriveSpec(name, bearer_name, rail, tuple(overrides), lateral,
+                                   vertical))
+        drives = tuple(specs)
+    for index, spec in enumerate(drives):
+        bearer = next(b for b in bearers if b.name == spec.bearer)
+        lateral = bearer.cam_radius if spec.cam_lateral_radius is None else spec.cam_lateral_radius
+        vertical = lateral if spec.cam_vertical_radius is None else spec.cam_vertical_radius
+        if cam_clearance >= vertical:
+            field = (f"drives[{index}].cam_vertical_radius_mm" if entries is not None
+                     and spec.cam_vertical_radius is not None else "cam.clearance_mm")
+            raise InputError(field, (vertical if field.startswith("drives") else cam_clearance)
+                             / MM, f"a cam that reaches its hopper: the pin's lift "
+                             f"({vertical / MM:g} mm for {spec.name}) must exceed the clearance "
+                             f"({cam_clearance / MM:g} mm)")
+        replace(shared, **dict(spec.overrides))          # checks the combination
+    return drives
 
 
 def _drive(table: Table, supply: Table) -> tuple[DriveParameters, bool]:
@@ -292,12 +501,15 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
     name = top.take("name")
     if not isinstance(name, str) or not name.strip():
         raise InputError("name", name, "a non-empty string")
+    rail_data = top.data.get("rail")
     rail = _rail(top.table("rail"))
-    bearers = _bearers(top.take("bearers"), rail)
+    rails = _rails(top.take("rails") if "rails" in top.data else None, rail, rail_data)
+    bearers = _bearers(top.take("bearers"), rails)
     cam = top.table("cam")
     cam_clearance = cam.nonnegative("clearance_mm", "mm") * MM
     cam.finish()
     drive, brake = _drive(top.table("drive"), top.table("supply"))
+    drive_entries = top.take("drives") if "drives" in top.data else None
     contact = _contact(top.table("contact"))
     deck_table = top.table("deck")
     deck = DeckSupport(deck_table.positive("stiffness_N_per_mm", "N/mm") * N_PER_MM,
@@ -320,8 +532,10 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
             raise InputError("cam.clearance_mm", cam_clearance / MM,
                              f"smaller than every cam radius (bearers[{index}] has "
                              f"{bearer.cam_radius / MM:g} mm)")
+    drives = _drives(drive_entries, bearers, drive, cam_clearance)
     return Design(name, rail, bearers, cam_clearance, drive, brake, contact, deck, hopper,
-                  ModelOptions(basis, low_modes), controllers, default_controller, source)
+                  ModelOptions(basis, low_modes), controllers, default_controller, source,
+                  rails, drives)
 
 
 def load_design(name_or_path: str | Path = "repoint") -> Design:

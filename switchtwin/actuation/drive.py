@@ -33,75 +33,13 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numpy.typing import NDArray
 
-from switchtwin.errors import require_nonnegative, require_positive
+from switchtwin.parts.drive import DriveParameters, free_steady_state
+
+__all__ = ["DriveParameters", "free_steady_state"]
 
 #: Names of the drive states, in order.
 DRIVE_STATES = ("current", "motor_angle", "motor_speed", "cam_angle", "cam_speed")
 CURRENT, MOTOR_ANGLE, MOTOR_SPEED, CAM_ANGLE, CAM_SPEED = range(5)
-
-
-@dataclass(frozen=True)
-class DriveParameters:
-    """Motor, gearhead and cam of one drive (SI units).
-
-    Attributes
-    ----------
-    resistance: armature resistance R [ohm]
-    inductance: armature inductance L_a [H]
-    torque_constant: K_T [N m/A]
-    back_emf_constant: K_b [V s/rad]
-    motor_inertia: J_M [kg m^2]
-    gearhead_inertia: J_GH, at the motor shaft [kg m^2]
-    motor_damping: B_M [N m s/rad]
-    gearhead_damping: B_GH, at the motor shaft [N m s/rad]
-    gear_ratio: n_GH [-] (motor speed / output speed)
-    gearhead_stiffness: K_GH, torsional, at the output [N m/rad]
-    cam_inertia: J_C, cam and lumped linkages [kg m^2]
-    cam_damping: B_C [N m s/rad]
-    gearhead_coulomb_torque: Coulomb friction at the motor shaft [N m]
-    brake_torque: holding-brake torque at the motor shaft when unpowered [N m]
-                  (0: no brake)
-    friction_speed: speed scale omega_eps of the regularised friction [rad/s]
-    supply_voltage: the supply limit |V| <= V_max [V]
-    """
-
-    resistance: float
-    inductance: float
-    torque_constant: float
-    back_emf_constant: float
-    motor_inertia: float
-    gearhead_inertia: float
-    motor_damping: float
-    gearhead_damping: float
-    gear_ratio: float
-    gearhead_stiffness: float
-    cam_inertia: float
-    cam_damping: float
-    gearhead_coulomb_torque: float
-    brake_torque: float
-    friction_speed: float
-    supply_voltage: float
-
-    def __post_init__(self) -> None:
-        positive = ("resistance", "inductance", "torque_constant", "back_emf_constant",
-                    "motor_inertia", "gear_ratio", "gearhead_stiffness", "cam_inertia",
-                    "friction_speed", "supply_voltage")
-        for item in fields(self):
-            value = getattr(self, item.name)
-            if item.name in positive:
-                require_positive(f"drive.{item.name}", value)
-            else:
-                require_nonnegative(f"drive.{item.name}", value)
-
-    @property
-    def rotor_inertia(self) -> float:
-        """J_M + J_GH [kg m^2]."""
-        return self.motor_inertia + self.gearhead_inertia
-
-    @property
-    def rotor_damping(self) -> float:
-        """B_M + B_GH [N m s/rad]."""
-        return self.motor_damping + self.gearhead_damping
 
 
 @dataclass(frozen=True)
@@ -193,19 +131,3 @@ def linear_drive_matrices(p: DriveParameters) -> tuple[NDArray, NDArray, NDArray
     E = np.zeros(5)
     E[CAM_SPEED] = -1.0 / p.cam_inertia
     return A, B, E
-
-
-def free_steady_state(p: DriveParameters, voltage: float) -> tuple[float, float]:
-    """Steady motor speed [rad/s] and current [A] of an unloaded drive at ``voltage``.
-
-    With no load, the gearhead carries only the cam's viscous torque:
-    T_go = B_C omega_C = B_C omega_M / n.  Balancing the motor,
-        K_T i = (B_M + B_GH) omega_M + B_C omega_M / n^2,
-        V = R i + K_b omega_M,
-    so omega_M = V K_T / (R B_eq + K_T K_b), B_eq = B_M + B_GH + B_C / n^2.
-    """
-    damping = p.rotor_damping + p.cam_damping / p.gear_ratio**2
-    speed = voltage * p.torque_constant / (p.resistance * damping
-                                           + p.torque_constant * p.back_emf_constant)
-    current = damping * speed / p.torque_constant
-    return speed, current

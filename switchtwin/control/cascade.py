@@ -26,6 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from switchtwin.control.command import SigmoidCommand
@@ -207,3 +208,83 @@ class SampledCascade:
     def derivative(self, t: float, state: NDArray, sensors: Sensors,
                    applied_voltage: NDArray) -> NDArray:
         return np.zeros_like(state)
+
+
+# -- the law, compiled: the one definition both integration paths run ---------------------
+#: Gains of one drive's cascade as the compiled law takes them.
+PACKED_GAINS = ("position_kp", "position_ki", "speed_kp", "speed_ki", "current_kp",
+                "current_ki", "speed_limit", "current_limit", "feedforward_gain",
+                "supply_voltage")
+(KPP_, KIP_, KPW_, KIW_, KPI_, KII_, WLIM_, ILIM_, FF_, VSUP_) = range(len(PACKED_GAINS))
+
+
+def packed_gains(gains: CascadeGains, supply_voltage: float) -> tuple[float, ...]:
+    """One drive's gains in the order of :data:`PACKED_GAINS`."""
+    return (gains.position_kp, gains.position_ki, gains.speed_kp, gains.speed_ki,
+            gains.current_kp, gains.current_ki, gains.speed_limit, gains.current_limit,
+            gains.gear_ratio if gains.feedforward else 0.0, supply_voltage)
+
+
+@njit(cache=True, error_model="numpy")
+def _pi_stage(error, integral, kp, ki, limit, feedforward):
+    """Saturated PI output, the back-calculated integrator rate, whether it saturates."""
+    raw = feedforward + kp * error + ki * integral
+    output = min(max(raw, -limit), limit)
+    return output, error + (output - raw) / kp, raw > limit or raw < -limit
+
+
+@njit(cache=True, error_model="numpy")
+def cascade(gains, row, command, command_rate, angle, motor_speed, current, int_position,
+            int_speed, int_current, speed_add, speed_set, jac):
+    """The three cascaded PI loops of one drive (see the module docstring).
+
+    ``gains[row]`` is a row of :data:`PACKED_GAINS`; readings: cam ``angle`` [rad],
+    ``motor_speed`` [rad/s], ``current`` [A]; the three integrators.  ``speed_add`` [rad/s]
+    is added to the position loop's output (a frequency-sweep injection, 0 for none);
+    ``speed_set`` replaces it (a cut loop, NaN for none).  Returns (voltage demand [V],
+    the integrators' rates, the position loop's own output [rad/s]) and writes their
+    derivatives by (angle, motor speed, current, int_position, int_speed, int_current)
+    into ``jac`` (5, 6), rows in the order returned.
+    """
+    kpp, kip, kpw, kiw = gains[row, KPP_], gains[row, KIP_], gains[row, KPW_], gains[row, KIW_]
+    kpi, kii = gains[row, KPI_], gains[row, KII_]
+    for i in range(5):
+        for j in range(6):
+            jac[i, j] = 0.0
+    # Position: omega_ref = sat(n theta_cmd' + Kp e + Ki int e), e = theta_cmd - theta.
+    own, rate_p, sat_p = _pi_stage(command - angle, int_position, kpp, kip, gains[row, WLIM_],
+                                   gains[row, FF_] * command_rate)
+    g_own_angle = 0.0 if sat_p else -kpp
+    g_own_ip = 0.0 if sat_p else kip
+    jac[4, 0], jac[4, 3] = g_own_angle, g_own_ip
+    jac[1, 0] = -1.0 + (g_own_angle + kpp) / kpp
+    jac[1, 3] = (g_own_ip - kip) / kpp
+    # The speed reference the speed loop sees: the loop's own, with an injection.
+    g_ref_angle, g_ref_ip = g_own_angle, g_own_ip
+    if speed_set == speed_set:                     # not NaN: the loop is cut
+        reference, g_ref_angle, g_ref_ip = speed_set, 0.0, 0.0
+    elif speed_add != 0.0:
+        raw = own + speed_add
+        reference = min(max(raw, -gains[row, WLIM_]), gains[row, WLIM_])
+        if reference != raw:
+            g_ref_angle, g_ref_ip = 0.0, 0.0
+    else:
+        reference = own
+    # Speed: i_ref = sat(Kp e + Ki int e), e = omega_ref - omega_M.
+    current_ref, rate_w, sat_w = _pi_stage(reference - motor_speed, int_speed, kpw, kiw,
+                                           gains[row, ILIM_], 0.0)
+    g_raw_w = (kpw * g_ref_angle, -kpw, 0.0, kpw * g_ref_ip, kiw, 0.0)
+    for j in range(6):
+        g_iref = 0.0 if sat_w else g_raw_w[j]
+        jac[2, j] = ((g_ref_angle if j == 0 else g_ref_ip if j == 3 else 0.0)
+                     - (1.0 if j == 1 else 0.0) + (g_iref - g_raw_w[j]) / kpw)
+    # Current: V = sat(Kp e + Ki int e), e = i_ref - i.
+    voltage, rate_i, sat_i = _pi_stage(current_ref - current, int_current, kpi, kii,
+                                       gains[row, VSUP_], 0.0)
+    for j in range(6):
+        g_iref = 0.0 if sat_w else g_raw_w[j]
+        g_raw_i = kpi * g_iref - (kpi if j == 2 else 0.0) + (kii if j == 5 else 0.0)
+        g_v = 0.0 if sat_i else g_raw_i
+        jac[0, j] = g_v
+        jac[3, j] = g_iref - (1.0 if j == 2 else 0.0) + (g_v - g_raw_i) / kpi
+    return voltage, rate_p, rate_w, rate_i, own

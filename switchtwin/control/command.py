@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from switchtwin.errors import InputError, require_finite, require_positive
@@ -77,3 +78,20 @@ class SigmoidCommand:
             if t >= moment:
                 level = target
         return level
+
+
+@njit(cache=True, error_model="numpy")
+def sigmoid_command(t, steps, duration, initial):
+    """The command of :class:`SigmoidCommand` at ``t`` [s], compiled: (angle [rad], rate
+    [rad/s]); ``steps`` is an (n, 2) array of (time [s], angle [rad])."""
+    angle, level, rate = initial, initial, 0.0
+    for m in range(steps.shape[0]):
+        s = (t - steps[m, 0]) / duration
+        delta = steps[m, 1] - level
+        if s >= 1.0:
+            angle += delta
+        elif s > 0.0:
+            angle += delta * s * s * s * (s * (6.0 * s - 15.0) + 10.0)
+            rate += delta * 30.0 * s * s * (1.0 - s) ** 2 / duration
+        level = steps[m, 1]
+    return angle, rate

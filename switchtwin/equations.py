@@ -1,0 +1,665 @@
+"""The switch's equations, assembled from its parts by connectivity (compiled).
+
+Nothing here is a physical law of its own: every force, torque and rate comes
+from a part's function (:mod:`switchtwin.parts`, :mod:`switchtwin.control`),
+and this module only gathers each part's inputs from the state, by the index
+arrays of a :class:`Packed` switch that :mod:`switchtwin.assembly` builds from
+the design, and scatters its outputs.  Both integration paths run these
+functions: the reference path (SciPy) through :class:`switchtwin.system.System`,
+the fast path (:mod:`switchtwin.fast`) inside its compiled W-method.
+
+The pieces of a switch:
+
+- **rails** (bodies): each rail's modal coordinates q and rates q',
+  ``q'' = Phi_p^T F_p + Phi^T F_gravity - Omega^2 q - D q'``;
+- **ports**: a rail node and its two directions (y, z): port dof ``j`` has the
+  displacement ``U_j = Phi_j . q`` of its rail;
+- **connectors**: stateless parts that make forces on one or two ports from the
+  ports' motion and, for a cam pin, from one drive's cam angle and speed; they
+  put a load torque on that drive (:data:`CONNECTOR_KINDS`);
+- **drive units**: a drive (motor, gearhead, cam) and, with the compiled
+  cascade, its three PI states, eight local states in all (:data:`UNIT_STATES`).
+
+Local Jacobians: ``con_jac[c]`` (5, 10) of each connector's outputs (forces on
+its ports' y, z, then the torque on its drive) by its inputs (each port's y,
+z, y', z', then the drive's cam angle and speed), and ``unit_jac[d]`` (8, 9) of
+each unit's rates by its 8 states and its load torque.  ``half``: a switch in a
+mirror-symmetric state is computed on its representative half and mirrored.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from switchtwin.control.cascade import cascade
+from switchtwin.control.command import sigmoid_command
+from switchtwin.parts import cam, deck, hopper, paper_contact, pin_in_slot
+from switchtwin.parts import drive as drive_part
+from switchtwin.parts.drive import (
+    BC_,
+    BM_,
+    JC_,
+    KB_,
+    KGH_,
+    KT_,
+    L_,
+    N_,
+    TB_,
+    TC_,
+    VMAX_,
+    WEPS_,
+    J_,
+    R_,
+)
+
+#: Connector kinds and the parameters each row of ``con_par`` holds.
+PIN_IN_SLOT, PAPER_PIN, DECK, HOPPER = range(4)
+CONNECTOR_KINDS = {"pin-in-slot": PIN_IN_SLOT, "paper": PAPER_PIN, "deck": DECK,
+                   "hopper": HOPPER}
+#: A pin connector's row: cam profile (lateral radius, vertical radius, clearance [m]),
+#: then its law's parameters.
+CAM_AY, CAM_AZ, CAM_CLEARANCE, LAW_ = range(4)
+N_CONNECTOR_PARAMETERS = 16
+#: Local states of a drive unit: the drive's five, then its cascade's three integrators.
+UNIT_STATES = ("current", "motor_angle", "motor_speed", "cam_angle", "cam_speed",
+               "position_integral", "speed_integral", "current_integral")
+U_I, U_TM, U_WM, U_TC, U_WC, U_IP, U_IW, U_II = range(8)
+#: Mode columns per drive: powered, brake engaged, jammed, frozen cam-angle reading (NaN).
+POWERED_, BRAKE_, JAMMED_, FROZEN_ = range(4)
+#: Input columns per drive: voltage (NaN: the controller's), speed reference replacing
+#: the position loop's output (NaN: none), added to it [rad/s], cam-angle command (NaN:
+#: the command profile's).
+IN_VOLTAGE, IN_SPEED_SET, IN_SPEED_ADD, IN_COMMAND = range(4)
+N_INPUTS = 4
+
+
+class Packed(NamedTuple):
+    """A switch as flat arrays (built by :func:`switchtwin.assembly.pack`).
+
+    Modes m (all rails' together): ``omega2``, ``mode_damping`` (2 zeta omega),
+    ``gravity`` (Phi^T F_gravity), ``mode_q`` and ``mode_v`` (state indices of q and
+    q').  Rails r: ``rail_modes[r]`` = (first mode, count, state index of its first q, of its
+    first q'; each rail's q and q' are contiguous), ``rail_dofs[r]`` = (first
+    port dof, count), ``rail_active[r]`` (computed on the symmetric half).  Port dofs j:
+    ``dof_rail``, ``shape[j, k]`` (k over the rail's own modes), ``dof_fold`` (the dof
+    it mirrors onto on the half; itself if representative).  Connectors c: ``con_kind``,
+    ``con_port`` (two port indices, -1 unused; port p has dofs 2p, 2p + 1),
+    ``con_drive`` (-1: none), ``con_par``, ``con_active``.  Drive units d:
+    ``unit_state`` (8 state indices, -1 where the unit has no such state),
+    ``drive_par`` (:data:`switchtwin.parts.drive.PACKED`), ``gain_par``
+    (:data:`switchtwin.control.cascade.PACKED_GAINS`), ``unit_active``, ``unit_fold``,
+    and the connectors acting on each, ``unit_con[unit_con_ptr[d]:unit_con_ptr[d+1]]``.
+    ``pair_a``, ``pair_b``: the port-dof pairs (row, column) that a connector or a drive
+    can couple.  ``mirror_src``, ``mirror_dst``: state indices copied on the half.
+    ``steps``, ``command_par`` (duration [s], initial angle [rad]): the command profile.
+    ``cascade``: 1 where the units' cascades are compiled (8 states), 0 where the
+    voltages come from outside (5 states).
+    """
+
+    omega2: np.ndarray
+    mode_damping: np.ndarray
+    gravity: np.ndarray
+    mode_q: np.ndarray
+    mode_v: np.ndarray
+    rail_modes: np.ndarray
+    rail_dofs: np.ndarray
+    rail_active: np.ndarray
+    dof_rail: np.ndarray
+    shape: np.ndarray
+    dof_fold: np.ndarray
+    con_kind: np.ndarray
+    con_port: np.ndarray
+    con_drive: np.ndarray
+    con_par: np.ndarray
+    con_active: np.ndarray
+    unit_state: np.ndarray
+    drive_par: np.ndarray
+    gain_par: np.ndarray
+    unit_active: np.ndarray
+    unit_fold: np.ndarray
+    unit_con_ptr: np.ndarray
+    unit_con: np.ndarray
+    pair_a: np.ndarray
+    pair_b: np.ndarray
+    mirror_src: np.ndarray
+    mirror_dst: np.ndarray
+    steps: np.ndarray
+    command_par: np.ndarray
+    cascade: int
+
+
+class Work(NamedTuple):
+    """Scratch arrays for one switch (:func:`work_for`)."""
+
+    port_u: np.ndarray          # (P,) port displacements [m]
+    port_v: np.ndarray          # (P,) port velocities [m/s]
+    port_f: np.ndarray          # (P,) port forces [N]
+    torque: np.ndarray          # (D,) load torques [N m]
+    con_out: np.ndarray         # (C, 5) connector outputs
+    con_jac: np.ndarray         # (C, 5, 10) connector Jacobians
+    unit_jac: np.ndarray        # (D, 8, 9) unit Jacobians
+    cascade_jac: np.ndarray     # (5, 6)
+    local: np.ndarray           # (2, 9) unit states and rates
+    voltage: np.ndarray         # (D,) applied voltages [V]
+
+
+def work_for(sw: Packed) -> Work:
+    """Scratch arrays sized for ``sw``."""
+    n_dofs, n_units, n_con = sw.dof_rail.size, sw.unit_state.shape[0], sw.con_kind.size
+    return Work(np.zeros(n_dofs), np.zeros(n_dofs), np.zeros(n_dofs), np.zeros(n_units),
+                np.zeros((n_con, 5)), np.zeros((n_con, 5, 10)), np.zeros((n_units, 8, 9)),
+                np.zeros((5, 6)), np.zeros((2, 9)), np.zeros(n_units))
+
+
+# -- rails and ports ----------------------------------------------------------------------
+@njit(cache=True, error_model="numpy", inline="always")
+def port_motion(x, sw, work, half):
+    """Port displacements and velocities from the modal states (``half``: the
+    representative rails' only)."""
+    dof_fold, mode_q, mode_v, rail_active = sw.dof_fold, sw.mode_q, sw.mode_v, sw.rail_active
+    rail_dofs, rail_modes, shape = sw.rail_dofs, sw.rail_modes, sw.shape
+    port_u, port_v = work.port_u, work.port_v
+    for r in range(rail_modes.shape[0]):
+        if half and not rail_active[r]:
+            continue
+        count, q0, v0 = rail_modes[r, 1], rail_modes[r, 2], rail_modes[r, 3]
+        for j in range(rail_dofs[r, 0], rail_dofs[r, 0] + rail_dofs[r, 1]):
+            u, v = 0.0, 0.0
+            for k in range(count):
+                u += shape[j, k] * x[q0 + k]
+                v += shape[j, k] * x[v0 + k]
+            port_u[j] = u
+            port_v[j] = v
+    if half:
+        for j in range(dof_fold.size):
+            if dof_fold[j] != j:
+                port_u[j] = port_u[dof_fold[j]]
+                port_v[j] = port_v[dof_fold[j]]
+
+
+# -- connectors -----------------------------------------------------------------------------
+@njit(cache=True, error_model="numpy", inline="always")
+def _pin(kind, con_par, c, y, z, vy, vz, theta, omega):
+    """A cam pin on a rail node: the cam's kinematics (:func:`switchtwin.parts.cam.crank`)
+    composed with the contact law of connector ``c``.  Returns (f_y, f_z, T_L) and the
+    3 x 6 Jacobian by (y, z, y', z', theta, omega), row by row."""
+    py, pz, jy, jz, hy, hz = cam.crank(theta, con_par[c, CAM_AY], con_par[c, CAM_AZ],
+                                       con_par[c, CAM_CLEARANCE])
+    offset, penetration = py - y, pz - z
+    offset_rate, penetration_rate = jy * omega - vy, jz * omega - vz
+    k = LAW_
+    if kind == PIN_IN_SLOT:
+        law = pin_in_slot.force(con_par[c, k], con_par[c, k + 1], con_par[c, k + 2],
+                                con_par[c, k + 3], con_par[c, k + 4], con_par[c, k + 5],
+                                con_par[c, k + 6], con_par[c, k + 7], con_par[c, k + 8],
+                                offset, penetration, offset_rate, penetration_rate)
+    else:
+        law = paper_contact.force(con_par[c, k], con_par[c, k + 1], con_par[c, k + 2],
+                                  con_par[c, k + 3], offset, penetration, offset_rate,
+                                  penetration_rate)
+    fy, fz = law[0], law[1]
+    # d(offset, penetration, offset rate, penetration rate) / d theta, / d omega.
+    t0, t1, t2, t3 = jy, jz, hy * omega, hz * omega
+    gy0, gy1, gy2, gy3 = law[2], law[3], law[4], law[5]
+    gz0, gz1, gz2, gz3 = law[6], law[7], law[8], law[9]
+    fy_theta = gy0 * t0 + gy1 * t1 + gy2 * t2 + gy3 * t3
+    fz_theta = gz0 * t0 + gz1 * t1 + gz2 * t2 + gz3 * t3
+    fy_omega = gy2 * jy + gy3 * jz
+    fz_omega = gz2 * jy + gz3 * jz
+    torque = fy * jy + fz * jz
+    return (fy, fz, torque,
+            -gy0, -gy1, -gy2, -gy3, fy_theta, fy_omega,
+            -gz0, -gz1, -gz2, -gz3, fz_theta, fz_omega,
+            -gy0 * jy - gz0 * jz, -gy1 * jy - gz1 * jz,
+            -gy2 * jy - gz2 * jz, -gy3 * jy - gz3 * jz,
+            fy_theta * jy + fz_theta * jz + fy * hy + fz * hz,
+            fy_omega * jy + fz_omega * jz)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def evaluate_connector(c, x, con_kind, con_port, con_drive, con_par, unit_state, port_u,
+                       port_v, jac, want_jac):
+    """Connector ``c``'s outputs: (force on its first port's y, z, on its second port's y,
+    z, torque on its drive); with ``want_jac``, its Jacobian into ``jac[c]`` (5, 10).
+    (The packed switch's arrays are passed one by one: this runs in the hot loop.)"""
+    kind = con_kind[c]
+    if want_jac:
+        for i in range(5):
+            for j in range(10):
+                jac[c, i, j] = 0.0
+    p0 = con_port[c, 0]
+    y, z = port_u[2 * p0], port_u[2 * p0 + 1]
+    vy, vz = port_v[2 * p0], port_v[2 * p0 + 1]
+    if kind == PIN_IN_SLOT or kind == PAPER_PIN:
+        d = con_drive[c]
+        theta, omega = x[unit_state[d, U_TC]], x[unit_state[d, U_WC]]
+        v = _pin(kind, con_par, c, y, z, vy, vz, theta, omega)
+        if want_jac:
+            for j in range(4):
+                jac[c, 0, j] = v[3 + j]
+                jac[c, 1, j] = v[9 + j]
+                jac[c, 4, j] = v[15 + j]
+            jac[c, 0, 8], jac[c, 0, 9] = v[7], v[8]
+            jac[c, 1, 8], jac[c, 1, 9] = v[13], v[14]
+            jac[c, 4, 8], jac[c, 4, 9] = v[19], v[20]
+        return v[0], v[1], 0.0, 0.0, v[2]
+    if kind == DECK:
+        f, f_z, f_vz = deck.force(con_par[c, 0], con_par[c, 1], con_par[c, 2], z, vz)
+        if want_jac:
+            jac[c, 1, 1], jac[c, 1, 3] = f_z, f_vz
+        return 0.0, f, 0.0, 0.0, 0.0
+    # HOPPER between two ports.
+    p1 = con_port[c, 1]
+    fy, ky, cy = hopper.force(con_par[c, 0], con_par[c, 1], port_u[2 * p1] - port_u[2 * p0],
+                              port_v[2 * p1] - port_v[2 * p0])
+    fz, kz, cz = hopper.force(con_par[c, 0], con_par[c, 1],
+                              port_u[2 * p1 + 1] - port_u[2 * p0 + 1],
+                              port_v[2 * p1 + 1] - port_v[2 * p0 + 1])
+    if want_jac:
+        for axis, k, damping in ((0, ky, cy), (1, kz, cz)):
+            jac[c, axis, axis], jac[c, axis, 4 + axis] = -k, k
+            jac[c, axis, 2 + axis], jac[c, axis, 6 + axis] = -damping, damping
+            jac[c, 2 + axis, axis], jac[c, 2 + axis, 4 + axis] = k, -k
+            jac[c, 2 + axis, 2 + axis], jac[c, 2 + axis, 6 + axis] = damping, -damping
+    return fy, fz, -fy, -fz, 0.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def connector_forces(x, sw, work, want_jac, half):
+    """Every (active) connector evaluated; its outputs into ``work.con_out``, port forces
+    and load torques summed into ``work.port_f`` and ``work.torque`` (port motion must be
+    up to date)."""
+    con_active, con_drive, con_kind, con_port = sw.con_active, sw.con_drive, sw.con_kind, sw.con_port
+    con_par, unit_state = sw.con_par, sw.unit_state
+    con_out, port_f, torque = work.con_out, work.port_f, work.torque
+    port_u, port_v, con_jac = work.port_u, work.port_v, work.con_jac
+    for j in range(port_f.size):
+        port_f[j] = 0.0
+    for d in range(torque.size):
+        torque[d] = 0.0
+    for c in range(con_kind.size):
+        if half and not con_active[c]:
+            continue
+        out = evaluate_connector(c, x, con_kind, con_port, con_drive, con_par, unit_state,
+                                 port_u, port_v, con_jac, want_jac)
+        for i in range(5):
+            con_out[c, i] = out[i]
+        for slot in range(2):
+            p = con_port[c, slot]
+            if p >= 0:
+                port_f[2 * p] += out[2 * slot]
+                port_f[2 * p + 1] += out[2 * slot + 1]
+        if con_drive[c] >= 0:
+            torque[con_drive[c]] += out[4]
+
+
+@njit(cache=True, error_model="numpy")
+def forces(x, sw, work):
+    """Port motion, port forces and load torques of state ``x`` into ``work``."""
+    port_motion(x, sw, work, False)
+    connector_forces(x, sw, work, False, False)
+
+
+# -- drive units --------------------------------------------------------------------------------
+@njit(cache=True, error_model="numpy", inline="always")
+def drift_multiplier(t, drifts, d, parameter):
+    """Product of the drift multipliers on drive ``d``'s parameter (0: R, 1: K_T)."""
+    factor = 1.0
+    for m in range(drifts.shape[0]):
+        if int(drifts[m, 0]) == d and int(drifts[m, 1]) == parameter:
+            duration = drifts[m, 4]
+            progress = 1.0 if duration <= 0.0 else min(max((t - drifts[m, 2]) / duration,
+                                                           0.0), 1.0)
+            factor *= 1.0 + (drifts[m, 3] - 1.0) * progress
+    return factor
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def unit_rates(t, d, s, load_torque, sw, mode, drifts, inputs, command, rates, jac, jd,
+               work):
+    """Rates of drive unit ``d`` from its local states ``s`` (8) under load torque T_L [N m]
+    into ``rates`` (8); with ``jd >= 0``, their Jacobian by (s, T_L) into ``jac[jd, jd]`` (8, 9).  Returns
+    the applied voltage [V].  ``command`` is (angle [rad], rate [rad/s])."""
+    sw_cascade, drive_par, gain_par = sw.cascade, sw.drive_par, sw.gain_par
+    cascade_jac = work.cascade_jac
+    powered = mode[d, POWERED_] > 0.5
+    brake = mode[d, BRAKE_] > 0.5
+    jammed = mode[d, JAMMED_] > 0.5
+    frozen = mode[d, FROZEN_]
+    want_jac = jd >= 0
+    resistance, torque_constant = drive_par[d, R_], drive_par[d, KT_]
+    if drifts.shape[0]:
+        resistance *= drift_multiplier(t, drifts, d, 0)
+        torque_constant *= drift_multiplier(t, drifts, d, 1)
+    # The controller: the compiled cascade, or a voltage from outside.
+    gv = cascade_jac
+    demand = inputs[d, IN_VOLTAGE]
+    external = demand == demand
+    angle_reading = s[U_TC] if frozen != frozen else frozen
+    current_reading = s[U_I] if powered else 0.0
+    rate_p, rate_w, rate_i = 0.0, 0.0, 0.0
+    if sw_cascade and not external:
+        reference, reference_rate = command[0], command[1]
+        if inputs[d, IN_COMMAND] == inputs[d, IN_COMMAND]:
+            reference, reference_rate = inputs[d, IN_COMMAND], 0.0
+        demand, rate_p, rate_w, rate_i, _ = cascade(
+            gain_par, d, reference, reference_rate, angle_reading, s[U_WM],
+            current_reading, s[U_IP], s[U_IW], s[U_II], inputs[d, IN_SPEED_ADD],
+            inputs[d, IN_SPEED_SET], gv)
+    elif want_jac:
+        for i in range(5):
+            for j in range(6):
+                gv[i, j] = 0.0
+    voltage = 0.0
+    if powered:
+        voltage = min(max(demand, -drive_par[d, VMAX_]), drive_par[d, VMAX_])
+    v = drive_part.rates(resistance, drive_par[d, L_], torque_constant, drive_par[d, KB_], drive_par[d, J_], drive_par[d, BM_], drive_par[d, N_],
+                         drive_par[d, KGH_], drive_par[d, JC_], drive_par[d, BC_], drive_par[d, TC_], drive_par[d, TB_], drive_par[d, WEPS_], s[U_I], s[U_TM],
+                         s[U_WM], s[U_TC], s[U_WC], voltage, load_torque, powered, brake,
+                         jammed)
+    for i in range(5):
+        rates[i] = v[i]
+    live = powered and sw_cascade and not external
+    rates[U_IP] = rate_p if live else 0.0
+    rates[U_IW] = rate_w if live else 0.0
+    rates[U_II] = rate_i if live else 0.0
+    if not want_jac:
+        return voltage
+    for i in range(8):
+        for j in range(9):
+            jac[jd, i, j] = 0.0
+    # Drive rows: d/ds of the drive's own equations ...
+    jac[jd, U_I, U_I], jac[jd, U_I, U_WM] = v[5], v[6]
+    jac[jd, U_TM, U_WM] = 1.0
+    jac[jd, U_WM, U_I], jac[jd, U_WM, U_TM], jac[jd, U_WM, U_WM], jac[jd, U_WM, U_TC] = v[8], v[9], v[10], v[11]
+    if not jammed:
+        jac[jd, U_TC, U_WC] = 1.0
+    jac[jd, U_WC, U_TM], jac[jd, U_WC, U_TC], jac[jd, U_WC, U_WC], jac[jd, U_WC, 8] = v[12], v[13], v[14], v[15]
+    # ... and through the voltage, by the controller's inputs (readings, integrators).
+    if live and abs(demand) <= drive_par[d, VMAX_]:
+        columns = (U_TC if frozen != frozen else -1, U_WM, U_I, U_IP, U_IW, U_II)
+        for k in range(6):
+            if columns[k] >= 0:
+                jac[jd, U_I, columns[k]] += v[7] * gv[0, k]
+                for row in range(3):
+                    jac[jd, U_IP + row, columns[k]] = gv[1 + row, k]
+    elif live:
+        columns = (U_TC if frozen != frozen else -1, U_WM, U_I, U_IP, U_IW, U_II)
+        for k in range(6):
+            if columns[k] >= 0:
+                for row in range(3):
+                    jac[jd, U_IP + row, columns[k]] = gv[1 + row, k]
+    return voltage
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def unit_command(t, sw):
+    """The command profile at ``t``: (angle [rad], rate [rad/s])."""
+    command_par, steps = sw.command_par, sw.steps
+    return sigmoid_command(t, steps, command_par[0], command_par[1])
+
+
+# -- the whole switch -------------------------------------------------------------------------
+@njit(cache=True, error_model="numpy", inline="always")
+def mirror(z, sw):
+    """Copy each representative state onto its mirror (the symmetric half of a state or a
+    rate)."""
+    mirror_dst, mirror_src = sw.mirror_dst, sw.mirror_src
+    for i in range(mirror_src.size):
+        z[mirror_dst[i]] = z[mirror_src[i]]
+
+
+@njit(cache=True, error_model="numpy")
+def rhs(t, x, out, sw, mode, drifts, inputs, work, half):
+    """dx/dt of the switch into ``out``; ``work`` receives the port motion and forces, the
+    load torques and the applied voltages.  Controller states that are not compiled (a
+    controller outside, ``sw.cascade == 0``) are left as they are in ``out``."""
+    sw_cascade, gravity, mode_damping, mode_q = sw.cascade, sw.gravity, sw.mode_damping, sw.mode_q
+    mode_v, omega2, rail_active, rail_dofs = sw.mode_v, sw.omega2, sw.rail_active, sw.rail_dofs
+    rail_modes, shape, unit_active, unit_state = sw.rail_modes, sw.shape, sw.unit_active, sw.unit_state
+    local, port_f, torque, unit_jac = work.local, work.port_f, work.torque, work.unit_jac
+    voltage = work.voltage
+    port_motion(x, sw, work, half)
+    connector_forces(x, sw, work, False, half)
+    for r in range(rail_modes.shape[0]):
+        if half and not rail_active[r]:
+            continue
+        first, count, q0, v0 = rail_modes[r, 0], rail_modes[r, 1], rail_modes[r, 2], rail_modes[r, 3]
+        dof0, n_dofs = rail_dofs[r, 0], rail_dofs[r, 1]
+        for k in range(count):
+            m = first + k
+            load = gravity[m]
+            for j in range(dof0, dof0 + n_dofs):
+                load += shape[j, k] * port_f[j]
+            out[q0 + k] = x[v0 + k]
+            out[v0 + k] = load - omega2[m] * x[q0 + k] - mode_damping[m] * x[v0 + k]
+    command = unit_command(t, sw)
+    s, rates = local[0], local[1]
+    for d in range(unit_state.shape[0]):
+        if half and not unit_active[d]:
+            continue
+        size = 8 if sw_cascade else 5
+        for k in range(size):
+            s[k] = x[unit_state[d, k]]
+        for k in range(size, 8):
+            s[k] = 0.0
+        voltage[d] = unit_rates(t, d, s, torque[d], sw, mode, drifts, inputs,
+                                command, rates, unit_jac, -1, work)
+        for k in range(size):
+            out[unit_state[d, k]] = rates[k]
+    if half:
+        mirror(out, sw)
+
+
+@njit(cache=True, error_model="numpy")
+def local_jacobians(t, x, sw, mode, drifts, inputs, work, half):
+    """Every part's local Jacobian (``work.con_jac``, ``work.unit_jac``), analytically from
+    the parts' own definitions.  A unit's load torque through its own cam (the connectors
+    acting on it, by its cam angle and speed) is folded into its cam columns, so
+    ``unit_jac[d, :, 8]`` is left to couple the unit to the ports only."""
+    sw_cascade, unit_active, unit_con, unit_con_ptr = sw.cascade, sw.unit_active, sw.unit_con, sw.unit_con_ptr
+    unit_state = sw.unit_state
+    con_jac, local, torque, unit_jac = work.con_jac, work.local, work.torque, work.unit_jac
+    port_motion(x, sw, work, half)
+    connector_forces(x, sw, work, True, half)
+    command = unit_command(t, sw)
+    s, rates = local[0], local[1]
+    for d in range(unit_state.shape[0]):
+        if half and not unit_active[d]:
+            continue
+        size = 8 if sw_cascade else 5
+        for k in range(size):
+            s[k] = x[unit_state[d, k]]
+        for k in range(size, 8):
+            s[k] = 0.0
+        unit_rates(t, d, s, torque[d], sw, mode, drifts, inputs, command, rates, unit_jac, d,
+                   work)
+        theta_slope, omega_slope = 0.0, 0.0
+        for i in range(unit_con_ptr[d], unit_con_ptr[d + 1]):
+            c = unit_con[i]
+            theta_slope += con_jac[c, 4, 8]
+            omega_slope += con_jac[c, 4, 9]
+        for row in range(8):
+            unit_jac[d, row, U_TC] += unit_jac[d, row, 8] * theta_slope
+            unit_jac[d, row, U_WC] += unit_jac[d, row, 8] * omega_slope
+
+
+@njit(cache=True, error_model="numpy")
+def time_derivative(t, x, f0, f_t, sw, mode, drifts, inputs, work, half):
+    """df/dt at fixed state by a forward difference: only the units depend on t (the
+    command and drifts), at the load torques of the last :func:`rhs` call.
+
+    A Rosenbrock method needs it: without it the stiff current and speed loops, forced by
+    the moving command, lose an order (Prothero-Robinson order reduction)."""
+    sw_cascade, unit_active, unit_state = sw.cascade, sw.unit_active, sw.unit_state
+    local, torque, unit_jac = work.local, work.torque, work.unit_jac
+    for i in range(f_t.size):
+        f_t[i] = 0.0
+    delta = 1e-7 * max(1.0, abs(t))
+    command = unit_command(t + delta, sw)
+    s, rates = local[0], local[1]
+    size = 8 if sw_cascade else 5
+    for d in range(unit_state.shape[0]):
+        if half and not unit_active[d]:
+            continue
+        for k in range(size):
+            s[k] = x[unit_state[d, k]]
+        for k in range(size, 8):
+            s[k] = 0.0
+        unit_rates(t + delta, d, s, torque[d], sw, mode, drifts, inputs, command, rates,
+                   unit_jac, -1, work)
+        for k in range(size):
+            index = unit_state[d, k]
+            f_t[index] = (rates[k] - f0[index]) / delta
+    if half:
+        mirror(f_t, sw)
+
+
+@njit(cache=True, error_model="numpy")
+def full_jacobian(t, x, jac, sw, mode, drifts, inputs, work):
+    """The dense Jacobian d(rhs)/dx (N, N), assembled from the local Jacobians (the
+    reference path's, and the linearisation's).  Rows of controller states that are not
+    compiled are left zero."""
+    sw_cascade, con_drive, con_kind, con_port = sw.cascade, sw.con_drive, sw.con_kind, sw.con_port
+    dof_rail, mode_damping, mode_q, mode_v = sw.dof_rail, sw.mode_damping, sw.mode_q, sw.mode_v
+    omega2, rail_dofs, rail_modes, shape = sw.omega2, sw.rail_dofs, sw.rail_modes, sw.shape
+    unit_state = sw.unit_state
+    con_jac, unit_jac = work.con_jac, work.unit_jac
+    local_jacobians(t, x, sw, mode, drifts, inputs, work, False)
+    n = x.size
+    for i in range(n):
+        for j in range(n):
+            jac[i, j] = 0.0
+    n_dofs = dof_rail.size
+    # dF/dx (port dofs by states) and dT/dx (units by states) from the connectors.
+    force_x = np.zeros((n_dofs, n))
+    torque_x = np.zeros((unit_state.shape[0], n))
+    for c in range(con_kind.size):
+        g = con_jac[c]
+        d = con_drive[c]
+        rows = np.full(5, -1)
+        for slot in range(2):
+            p = con_port[c, slot]
+            if p >= 0:
+                rows[2 * slot], rows[2 * slot + 1] = 2 * p, 2 * p + 1
+        for slot in range(2):
+            p = con_port[c, slot]
+            if p < 0:
+                continue
+            for axis in range(2):
+                j = 2 * p + axis
+                r = dof_rail[j]
+                first, count = rail_modes[r, 0], rail_modes[r, 1]
+                for k in range(count):
+                    phi = shape[j, k]
+                    q, v = mode_q[first + k], mode_v[first + k]
+                    for out in range(4):
+                        if rows[out] >= 0:
+                            force_x[rows[out], q] += g[out, 4 * slot + axis] * phi
+                            force_x[rows[out], v] += g[out, 4 * slot + 2 + axis] * phi
+                    if d >= 0:
+                        torque_x[d, q] += g[4, 4 * slot + axis] * phi
+                        torque_x[d, v] += g[4, 4 * slot + 2 + axis] * phi
+        if d >= 0:
+            for out in range(4):
+                if rows[out] >= 0:
+                    force_x[rows[out], unit_state[d, U_TC]] += g[out, 8]
+                    force_x[rows[out], unit_state[d, U_WC]] += g[out, 9]
+    # Rails.
+    for r in range(rail_modes.shape[0]):
+        first, count = rail_modes[r, 0], rail_modes[r, 1]
+        dof0, n_rail = rail_dofs[r, 0], rail_dofs[r, 1]
+        for k in range(count):
+            m = first + k
+            jac[mode_q[m], mode_v[m]] = 1.0
+            row = mode_v[m]
+            for j in range(dof0, dof0 + n_rail):
+                phi = shape[j, k]
+                if phi != 0.0:
+                    for col in range(n):
+                        jac[row, col] += phi * force_x[j, col]
+            jac[row, mode_q[m]] -= omega2[m]
+            jac[row, mode_v[m]] -= mode_damping[m]
+    # Units (their own-cam torque terms are folded in local_jacobians; the rest of
+    # T_L, through the ports, comes from torque_x).
+    size = 8 if sw_cascade else 5
+    for d in range(unit_state.shape[0]):
+        g = unit_jac[d]
+        for a in range(size):
+            row = unit_state[d, a]
+            for b in range(size):
+                jac[row, unit_state[d, b]] += g[a, b]
+            if g[a, 8] != 0.0:
+                for col in range(n):
+                    jac[row, col] += g[a, 8] * torque_x[d, col]
+
+
+@njit(cache=True, error_model="numpy")
+def sample_outputs(times, states, segment, modes, drifts, inputs, sw, work, port_u, port_v,
+                   con_out, torque, voltage, friction, gearhead):
+    """What a run's samples show (for labelling results), from times (n,), states (n, N)
+    and each sample's segment (n,); ``modes`` (segments, D, 4), ``drifts`` rows (segment,
+    drive, parameter, start, factor, duration), ``inputs`` (segments, D, 4).  Writes port
+    displacements and velocities (n, P), connector outputs (n, C, 5), load torques,
+    applied voltages, friction torques and gearhead torques (n, D)."""
+    sw_cascade, con_kind, drive_par, unit_state = sw.cascade, sw.con_kind, sw.drive_par, sw.unit_state
+    work_con_out, local, work_port_u, work_port_v = work.con_out, work.local, work.port_u, work.port_v
+    work_torque, unit_jac = work.torque, work.unit_jac
+    size = 8 if sw_cascade else 5
+    s, rates = local[0], local[1]
+    current = -1
+    chosen = drifts[:0, 1:]
+    for row in range(times.size):
+        x = states[row]
+        k = segment[row]
+        mode = modes[k]
+        if k != current:
+            chosen = drifts[drifts[:, 0] == k][:, 1:]
+            current = k
+        port_motion(x, sw, work, False)
+        connector_forces(x, sw, work, False, False)
+        for j in range(port_u.shape[1]):
+            port_u[row, j] = work_port_u[j]
+            port_v[row, j] = work_port_v[j]
+        for c in range(con_kind.size):
+            for i in range(5):
+                con_out[row, c, i] = work_con_out[c, i]
+        command = unit_command(times[row], sw)
+        for d in range(unit_state.shape[0]):
+            for i in range(size):
+                s[i] = x[unit_state[d, i]]
+            for i in range(size, 8):
+                s[i] = 0.0
+            torque[row, d] = work_torque[d]
+            voltage[row, d] = unit_rates(times[row], d, s, work_torque[d], sw, mode, chosen,
+                                         inputs[k], command, rates, work.unit_jac, -1, work)
+            p = drive_par[d]
+            friction[row, d] = drive_part.friction_torque(
+                p[TC_], p[TB_], p[WEPS_], s[U_WM], mode[d, POWERED_] > 0.5,
+                mode[d, BRAKE_] > 0.5)[0]
+            gearhead[row, d] = drive_part.gearhead_torque(p[KGH_], p[N_], s[U_TM], s[U_TC])
+
+
+@njit(cache=True, error_model="numpy")
+def position_outputs(t, x, sw, mode, inputs, out):
+    """Each drive's position-loop output omega_ref [rad/s] (before any cut or injection):
+    the signal a loop-transfer measurement reads."""
+    gain_par, unit_state = sw.gain_par, sw.unit_state
+    command = unit_command(t, sw)
+    jac = np.zeros((5, 6))
+    for d in range(unit_state.shape[0]):
+        frozen = mode[d, FROZEN_]
+        s = unit_state[d]
+        angle = x[s[U_TC]] if frozen != frozen else frozen
+        powered = mode[d, POWERED_] > 0.5
+        reference, rate = command[0], command[1]
+        if inputs[d, IN_COMMAND] == inputs[d, IN_COMMAND]:
+            reference, rate = inputs[d, IN_COMMAND], 0.0
+        out[d] = cascade(gain_par, d, reference, rate, angle, x[s[U_WM]],
+                         x[s[U_I]] if powered else 0.0, x[s[U_IP]], x[s[U_IW]], x[s[U_II]],
+                         0.0, math.nan, jac)[4]
+

@@ -1,0 +1,351 @@
+"""The fast path: the switch integrated by a compiled, structured W-method.
+
+:class:`FastPath` packs a :class:`~switchtwin.system.SwitchSystem` (rails,
+drives, contacts, cascade, discrete mode) into flat arrays and runs the
+kernel of :mod:`switchtwin.fast.kernel` between events, with the same
+contract as the reference :func:`switchtwin.solve.integrate`: samples on
+the output grid and on both sides of every event, events applied exactly at
+their times by the fault objects themselves.
+
+What it supports: the continuous cascade (:class:`CascadedPI`, loop not
+opened), the pin-in-slot and paper contact laws, and every fault.  Anything
+else (a sampled controller, an open-loop profile, a loop opened for margins)
+raises :class:`NotSupportedError`; :func:`switchtwin.simulate.simulate` then says
+so, or uses the reference path when asked to fall back.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from switchtwin import equations as eq
+from switchtwin.control.cascade import CascadedPI
+from switchtwin.errors import InputError, SwitchtwinError, require_int_range, require_positive
+from switchtwin.fast import wmethod
+from switchtwin.parts.drive import CAM_ANGLE, CURRENT, MOTOR_ANGLE
+from switchtwin.solve import ScheduledEvent, Segment, Trajectory, run_plan
+from switchtwin.system2 import DriveMode, SwitchSystem
+
+
+class NotSupportedError(SwitchtwinError):
+    """The fast path cannot run this system (the reason says what to use instead)."""
+
+
+#: Each W-method's own settings: accepted steps W is kept for, whether the error
+#: estimate is filtered, and the largest step [s].  Measured on the bundled scenarios
+#: against the reference: ROS2's order-1 estimate is filtered so that the stiff,
+#: decaying components do not count, and a W 3 steps old costs it little; steps over
+#: 0.05 s double its current errors.  ROS34PW2 with W kept for 3 steps rejects 586 of
+#: 1568 tries in ``normal`` (mostly the second step on a W, the current loop answering a
+#: load change), with a fresh W 91 of 790; filtering its estimate hides current errors
+#: (0.08 A against 0.01 A); 0.25-s steps through the holds cost it no accuracy.
+METHOD_DEFAULTS = {"ros2": (3, True, 0.05), "ros34pw2": (1, False, 0.25)}
+METHODS = ("auto", *wmethod.W_METHODS)
+
+
+@dataclass(frozen=True)
+class FastSettings:
+    """Error control of the fast path.
+
+    ``method``: the W-method (:data:`switchtwin.fast.wmethod.W_METHODS`), or ``"auto"``:
+    ROS34PW2 (order 3) while every drive is powered and reads its cam angle, ROS2
+    (order 2) in a segment with an unpowered drive or a frozen sensor.  An unpowered
+    cam that the rail lets go of coasts to rest against little friction, so where it
+    stops grows with the square of its speed at release: in ``bearer1-fails`` ROS34PW2
+    releases B1's cams 5 % fast and they end 0.2 deg off the reference, while ROS2's
+    pessimistic order-1 estimate holds them to 0.009 deg (measured).  A frozen sensor
+    makes its drive run away to hundreds of amperes, where ROS34PW2 is 0.21 % of the
+    peak current off the reference and ROS2 0.1 %.
+    ``jacobian_every`` (how many accepted steps W, the local Jacobians, is kept for),
+    ``filtered_error`` (whether the error estimate is filtered through
+    (I - gamma h W)^-1) and ``max_step`` (the largest step [s]) default to the method's
+    own (:data:`METHOD_DEFAULTS`).
+
+    The rest: relative tolerance, a scale on the system's absolute tolerances
+    (:meth:`SwitchSystem.absolute_tolerance`; see :meth:`FastPath.tolerances`, with
+    ``rate_factor`` and ``current_factor``), the first step of each segment [s], the
+    most steps one segment may try (a guard against dynamics that switch faster than
+    they can be resolved), and whether to integrate a symmetric switch (identical rails
+    and drive pairs, symmetric mode and state) on its symmetric half."""
+
+    rtol: float = 1e-3
+    atol_scale: float = 50.0
+    max_step: float | None = None
+    initial_step: float = 1e-5
+    jacobian_every: int | None = None
+    max_steps: int = 1_000_000
+    symmetry: bool = True
+    rate_factor: float = 10.0
+    current_factor: float = 10.0
+    method: str = "auto"
+    filtered_error: bool | None = None
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise InputError("solver.fast_method", self.method, f"one of {list(METHODS)}")
+        require_positive("solver.fast_rtol", self.rtol)
+        require_positive("solver.fast_atol_scale", self.atol_scale)
+        if self.max_step is not None:
+            require_positive("solver.fast_max_step", self.max_step, "s")
+        require_positive("solver.fast_initial_step", self.initial_step, "s")
+        if self.jacobian_every is not None:
+            require_int_range("solver.fast_jacobian_every", self.jacobian_every, 1, 1000)
+        require_int_range("solver.fast_max_steps", self.max_steps, 1, 10**9)
+        require_positive("solver.fast_rate_factor", self.rate_factor)
+        require_positive("solver.fast_current_factor", self.current_factor)
+
+
+    def for_method(self, method: str) -> tuple[int, bool, float]:
+        """(accepted steps W is kept for, filtered error estimate, largest step [s]) of
+        ``method``: its own (:data:`METHOD_DEFAULTS`) where these settings leave them."""
+        keep, filtered, max_step = METHOD_DEFAULTS[method]
+        return (keep if self.jacobian_every is None else self.jacobian_every,
+                filtered if self.filtered_error is None else self.filtered_error,
+                max_step if self.max_step is None else self.max_step)
+
+
+class FastPath:
+    """A switch ready for the compiled W-method (its packed arrays and workspaces)."""
+
+    def __init__(self, system: SwitchSystem) -> None:
+        reason = unsupported_reason(system)
+        if reason:
+            raise NotSupportedError(f"the fast path cannot run this system: {reason}")
+        self.system = system
+        self.packed = system.packed
+        self.work = eq.work_for(self.packed)
+        self.factors = wmethod.factors_for(self.packed)
+        self.inputs = system.inputs(0.0)
+        cascade: CascadedPI = system.controller
+        steps = np.array(cascade.command.steps, dtype=float).reshape(-1, 2)
+        #: Where the command's moves start and end: every step ends there.
+        self.stops = np.unique(np.concatenate([steps[:, 0],
+                                               steps[:, 0] + cascade.command.duration]))
+
+    def rhs(self, t: float, x: NDArray, mode: DriveMode, half: bool = False) -> NDArray:
+        """The compiled dx/dt (``half``: computed on the symmetric half and mirrored)."""
+        out = np.zeros_like(x, dtype=float)
+        packed, drifts = mode.packed()
+        eq.rhs(float(t), np.ascontiguousarray(x, dtype=float), out, self.packed, packed,
+               drifts, self.inputs, self.work, half)
+        return out
+
+    @property
+    def mirrored_design(self) -> bool:
+        """Whether the switch has a mirror symmetry (two identical rails whose parts pair
+        up exactly)."""
+        return self.system.assembly.mirror is not None
+
+    def symmetric(self, x: NDArray, packed: NDArray, drifts: NDArray,
+                  tolerance: float = 1e-9) -> bool:
+        """Whether the switch in state ``x`` and mode (``packed``, ``drifts``) is mirror
+        symmetric, to ``tolerance`` of each part's size (the rest state is symmetric to
+        round-off)."""
+        if not self.mirrored_design or drifts.size:
+            return False
+        sw = self.packed
+        fold = sw.unit_fold
+        if not np.array_equal(packed, packed[fold], equal_nan=True):
+            return False
+        source, target = x[sw.mirror_src], x[sw.mirror_dst]
+        groups = [np.concatenate([np.arange(q.start, q.stop), np.arange(v.start, v.stop)])
+                  for q, v in zip(self.system.layout.rail_q, self.system.layout.rail_v,
+                                  strict=True)] + [self.system.layout.unit_state[:, k]
+                                                   for k in range(8)]
+        scale = np.zeros(x.size)
+        for group in groups:
+            group = group[group >= 0]
+            if group.size:
+                scale[group] = max(np.abs(x[group]).max(), 1e-30)
+        return bool(np.all(np.abs(source - target) <= tolerance * scale[sw.mirror_dst]))
+
+    def _limiting(self, counts: NDArray, top: int = 3) -> str:
+        """The states whose error estimate limited the most accepted steps."""
+        names = self.system.layout.state_names
+        order = np.argsort(counts)[::-1][:top]
+        total = max(counts.sum(), 1.0)
+        return ", ".join(f"{names[i]} {100 * counts[i] / total:.0f} %" for i in order
+                         if counts[i] > 0)
+
+    def symmetrise(self, x: NDArray) -> NDArray:
+        """``x`` with each mirror state set to its representative's, exactly."""
+        x = x.copy()
+        x[self.packed.mirror_dst] = x[self.packed.mirror_src]
+        return x
+
+    def tolerances(self, settings: FastSettings) -> tuple[NDArray, NDArray]:
+        """Per-state (absolute, relative) tolerances of the error control.
+
+        Absolute: the system's (10 nm and 1 um/s at the bearer nodes, 1 uA, 1 urad at the
+        cam, ...) times ``atol_scale``, and ``current_factor`` times that on the currents
+        (5e-4 A by default: a current's error does not accumulate, and 1e-4 of a 5-A
+        current is what its relative tolerance asks anyway).  Relative: ``rtol``, except
+        none on the motor and cam angles, whose error must be absolute (an angle's size
+        says nothing of its accuracy), and ``rate_factor`` times looser on the rails'
+        modal velocities, which are not what a run is judged by (measured: node
+        displacements still within 0.005 mm of the reference).  The price of both factors
+        is measured in the benchmarks; ``rate_factor=1`` halves the largest current
+        difference of ``single-bearer`` (0.048 -> 0.024 A) for 43 % more steps.
+        """
+        lay = self.system.layout
+        atol = self.system.absolute_tolerance(settings.atol_scale)
+        rtol = np.full(lay.size, settings.rtol)
+        rtol[lay.unit_state[:, [MOTOR_ANGLE, CAM_ANGLE]].ravel()] = 0.0
+        for v in lay.rail_v:
+            atol[v] *= settings.rate_factor
+            rtol[v] *= settings.rate_factor
+        atol[lay.unit_state[:, CURRENT]] *= settings.current_factor
+        return atol, rtol
+
+    # -- integration --------------------------------------------------------------
+    @staticmethod
+    def method_for(settings: FastSettings, packed: NDArray) -> str:
+        """The W-method of a segment whose packed mode is ``packed``."""
+        if settings.method != "auto":
+            return settings.method
+        healthy = (np.all(packed[:, eq.POWERED_] > 0.0)
+                   and np.all(np.isnan(packed[:, eq.FROZEN_])))
+        return "ros34pw2" if healthy else "ros2"
+
+    def integrate(self, initial_state: NDArray, initial_mode: DriveMode, duration: float,
+                  output_step: float, events: Sequence[ScheduledEvent] = (),
+                  settings: FastSettings | None = None) -> Trajectory:
+        """Integrate like :func:`switchtwin.solve.integrate`, on the compiled W-method."""
+        settings = settings or FastSettings()
+        duration, ordered, grid = run_plan(duration, output_step, events)
+        atol, rtol = self.tolerances(settings)
+        x = np.array(initial_state, dtype=float)
+        mode = initial_mode
+        stats = np.zeros(wmethod.LIMITED_ + 2 * x.size)  # counters, steps limited, rejected
+        boundaries = sorted({e.time for e in ordered} | {duration})
+        # One buffer for every sample: the grid, each segment's ends, both sides of events.
+        capacity = grid.size + 2 * len(boundaries) + 2
+        times, states = np.empty(capacity), np.empty((capacity, x.size))
+        segment_index = np.empty(capacity, dtype=int)
+        row = 0
+        segments: list[Segment] = []
+        pending = list(ordered)
+        start, label = 0.0, "start"
+        halves = 0
+        methods: set[str] = set()
+        clock = time.perf_counter()
+
+        def record(t: float, state: NDArray) -> None:
+            nonlocal row
+            times[row], states[row], segment_index[row] = t, state, len(segments)
+            row += 1
+
+        while True:
+            applied = False
+            while pending and pending[0].time <= start:
+                event = pending.pop(0)
+                mode, x = event.apply(mode, x)
+                label, applied = event.label, True
+            end = next((b for b in boundaries if b > start), None)
+            if end is None:
+                break
+            packed, drifts = mode.packed()
+            half = settings.symmetry and self.symmetric(x, packed, drifts)
+            if half:
+                x = self.symmetrise(x)
+            halves += half
+            if row == 0 or applied:
+                record(start, x)                 # the start, or the state after an event
+            local = grid[(grid > start) & (grid < end)]
+            method = self.method_for(settings, packed)
+            methods.add(method)
+            table, gamma, order = wmethod.W_METHODS[method]
+            keep, filtered, max_step = settings.for_method(method)
+            count, step = wmethod.integrate_segment(
+                start, end, x, settings.initial_step, local, states[row:row + local.size], 0,
+                rtol, atol, max_step, keep, settings.max_steps, self.packed, packed, drifts,
+                self.inputs, self.work, self.factors, stats, half, self.stops, table, gamma,
+                1.0 / order, filtered)
+            if count == -2:
+                raise SwitchtwinError(
+                    f"the fast path tried {settings.max_steps} steps in [{start:g}, {end:g}] s "
+                    f"and stopped at t = {step:.6g} s: the dynamics switch faster than they "
+                    f"can be resolved")
+            if count < 0 or not np.all(np.isfinite(x)):
+                raise SwitchtwinError(f"the fast path failed in [{start:g}, {end:g}] s "
+                                      f"(step size fell below 1e-12 s)")
+            times[row:row + local.size] = local
+            segment_index[row:row + local.size] = len(segments)
+            row += local.size
+            record(end, x)
+            segments.append(Segment(start, end, mode, label))
+            start = end
+            if end >= duration:
+                break
+        statistics = {"steps": float(stats[wmethod.STEPS_]),
+                      "rejected": float(stats[wmethod.REJECTED_]),
+                      "nfev": float(stats[wmethod.RHS_]),
+                      "njev": float(stats[wmethod.JACOBIANS_]),
+                      "limiting_states": self._limiting(stats[wmethod.LIMITED_:][:x.size]),
+                      "rejecting_states": self._limiting(stats[wmethod.LIMITED_:][x.size:]),
+                      "symmetric_segments": float(halves), "segments": float(len(segments)),
+                      "methods": ", ".join(sorted(methods)),
+                      "wall_s": time.perf_counter() - clock}
+        return Trajectory(times[:row], states[:row], segment_index[:row], segments, statistics)
+
+
+def unsupported_reason(system: SwitchSystem) -> str | None:
+    """Why the fast path cannot run ``system`` (None: it can)."""
+    controller = system.controller
+    if not isinstance(controller, CascadedPI):
+        return (f"its controller is a {type(controller).__name__}; the fast path runs the "
+                f"continuous cascade (sampled controllers and open-loop profiles use the "
+                f"reference path)")
+    if controller.opened is not None:
+        return "a position loop is opened for a loop measurement (use the reference path)"
+    if controller.n_drives != system.layout.n_drives:
+        return "the controller's drive count differs from the switch's"
+    return None
+
+
+def compile_kernels() -> float:
+    """Compile (or load from Numba's on-disk cache) the kernels a run uses, on the smallest
+    switch; returns the seconds taken (a cold compile or a cache load)."""
+    clock = time.perf_counter()
+    from switchtwin.control.cascade import CascadeGains
+    from switchtwin.control.command import SigmoidCommand
+    from switchtwin.design import load_design
+
+    design = load_design()
+    gains = CascadeGains(1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
+    command = SigmoidCommand(((0.0, 0.1),), 1.0)
+    small = dataclasses_replace_bearers(design)
+    system = SwitchSystem(small, CascadedPI(gains, command, len(small.drives),
+                                            small.drive.supply_voltage))
+    path = FastPath(system)
+    x = np.zeros(system.n_states)
+    mode = system.initial_mode()
+    table, gamma, _ = wmethod.W_METHODS["ros2"]
+    packed, drifts = mode.packed()
+    wmethod.integrate_segment(0.0, 1e-3, x, 1e-4, np.zeros(0), np.zeros((0, x.size)), 0,
+                              np.full(x.size, 1e-3), np.ones(x.size), 1e-3, 1, 1000,
+                              path.packed, packed, drifts, path.inputs, path.work,
+                              path.factors, np.zeros(wmethod.LIMITED_), True, np.zeros(1),
+                              table, gamma, 0.5, True)
+    system.outputs(np.zeros(1), x[None, :], np.zeros(1, dtype=np.int64), [mode])
+    return time.perf_counter() - clock
+
+
+def dataclasses_replace_bearers(design):
+    """The design cut to its first bearer and a coarse rail (a tiny switch to compile on)."""
+    import dataclasses
+
+    from switchtwin.design import default_drives
+
+    rail = dataclasses.replace(design.rail, n_elements=3, length=design.bearers[0].position)
+    bearer = dataclasses.replace(design.bearers[0], position=rail.length)
+    rails = tuple(dataclasses.replace(spec, rail=rail) for spec in design.rails)
+    model = dataclasses.replace(design.model, low_modes=2)
+    return dataclasses.replace(design, rail=rail, rails=rails, bearers=(bearer,),
+                               drives=default_drives((bearer,)), model=model)

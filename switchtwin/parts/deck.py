@@ -1,0 +1,42 @@
+"""Deck support: a rail node resting on its bearer deck, unilateral (z >= 0), no friction."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from switchtwin.errors import require_nonnegative, require_positive
+from switchtwin.parts.smooth import unilateral
+
+
+@njit(cache=True, error_model="numpy")
+def force(stiffness, damping, eps, height, velocity):
+    """Upward force [N] on a node at ``height`` z [m] moving at ``velocity`` [m/s], and
+    its derivatives by height and by velocity."""
+    value, slope, rate_slope = unilateral(-height, -velocity, stiffness, damping, eps)
+    return value, -slope, -rate_slope
+
+
+@dataclass(frozen=True)
+class DeckSupport:
+    """stiffness [N/m], damping [N s/m], smoothing [m] (C1 onset)."""
+
+    stiffness: float
+    damping: float
+    smoothing: float
+
+    def __post_init__(self) -> None:
+        require_positive("deck.stiffness", self.stiffness)
+        require_nonnegative("deck.damping", self.damping)
+        require_positive("deck.smoothing", self.smoothing)
+
+    def parameters(self) -> tuple[float, ...]:
+        return self.stiffness, self.damping, self.smoothing
+
+    def force(self, height: NDArray, velocity: NDArray) -> NDArray:
+        """Upward force [N] for arrays of heights [m] and velocities [m/s]."""
+        return np.vectorize(force, otypes=[float] * 3)(*self.parameters(), height,
+                                                        velocity)[0]

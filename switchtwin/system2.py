@@ -1,0 +1,633 @@
+"""The assembled switch as one ODE system: state layout, right-hand side, Jacobian,
+static equilibrium and outputs, over the compiled equations of its parts.
+
+:class:`SwitchSystem` is built from a design (its topology: rails, bearers,
+drives, links) and a controller.  Its right-hand side and Jacobian are those of
+:mod:`switchtwin.equations`, the same compiled code the fast path runs; the
+reference path (SciPy) integrates them through this class.  A controller is
+either the compiled cascade (:class:`~switchtwin.control.cascade.CascadedPI`,
+three states per drive inside the units) or any object with the
+:class:`Controller` protocol (an open-loop voltage profile, a feedback law, the
+sampled cascade), whose voltages reach the compiled drives as inputs and whose
+states follow the units'.
+
+The discrete mode (which drives are powered, whose brakes are on, jams, frozen
+sensors, parameter drifts) changes only at events (:mod:`switchtwin.faults`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import root
+
+from switchtwin import equations as eq
+from switchtwin.assembly import Assembly
+from switchtwin.control.cascade import CascadedPI
+from switchtwin.design import Design
+from switchtwin.errors import SwitchtwinError
+from switchtwin.parts.drive import CAM_ANGLE, CAM_SPEED, CURRENT, MOTOR_ANGLE, MOTOR_SPEED
+from switchtwin.sensors import Sensors
+
+
+class Controller(Protocol):
+    """Sets the motor voltages.  May carry states of its own (integrators)."""
+
+    n_states: int
+
+    def initial_state(self, sensors: Sensors, holding_voltage: NDArray) -> NDArray:
+        """Controller states that hold the drives still with ``holding_voltage`` [V]."""
+        ...
+
+    def voltage(self, t: float, state: NDArray, sensors: Sensors) -> NDArray: ...
+
+    def derivative(self, t: float, state: NDArray, sensors: Sensors,
+                   applied_voltage: NDArray) -> NDArray: ...
+
+
+@dataclass(frozen=True)
+class VoltageProfile:
+    """Open loop: each motor's voltage [V] is a given function of time, ``f(t) -> (n_drives,)``."""
+
+    function: Callable[[float], NDArray]
+    n_states: int = 0
+
+    def initial_state(self, sensors: Sensors, holding_voltage: NDArray) -> NDArray:
+        return np.zeros(0)
+
+    def voltage(self, t: float, state: NDArray, sensors: Sensors) -> NDArray:
+        return np.asarray(self.function(t), dtype=float)
+
+    def derivative(self, t: float, state: NDArray, sensors: Sensors,
+                   applied_voltage: NDArray) -> NDArray:
+        return np.zeros(0)
+
+
+@dataclass(frozen=True)
+class FeedbackLaw:
+    """A stateless feedback ``f(t, sensors) -> voltages (n_drives,)`` [V]."""
+
+    function: Callable[[float, Sensors], NDArray]
+    n_states: int = 0
+
+    def initial_state(self, sensors: Sensors, holding_voltage: NDArray) -> NDArray:
+        return np.zeros(0)
+
+    def voltage(self, t: float, state: NDArray, sensors: Sensors) -> NDArray:
+        return np.asarray(self.function(t, sensors), dtype=float)
+
+    def derivative(self, t: float, state: NDArray, sensors: Sensors,
+                   applied_voltage: NDArray) -> NDArray:
+        return np.zeros(0)
+
+
+@dataclass(frozen=True)
+class Drift:
+    """A drive parameter drifting linearly from its nominal value to ``factor`` times it
+    between ``start`` and ``start + duration`` [s] (then held)."""
+
+    drive: int
+    parameter: str          # "resistance" or "torque_constant"
+    start: float
+    factor: float
+    duration: float
+
+    def multiplier(self, t: float) -> float:
+        progress = 1.0 if self.duration <= 0.0 else np.clip((t - self.start) / self.duration,
+                                                           0.0, 1.0)
+        return 1.0 + (self.factor - 1.0) * float(progress)
+
+
+#: Codes of the drifting parameters in the compiled equations.
+DRIFT_CODES = {"resistance": 0.0, "torque_constant": 1.0}
+
+
+@dataclass(frozen=True)
+class DriveMode:
+    """The discrete state of the drives (arrays per drive).
+
+    powered: the motor has power (else: open circuit, current 0);
+    brake_engaged: its holding brake acts (only when unpowered);
+    jammed: its cam is locked at its angle;
+    frozen_angle: the reading its cam-angle sensor is stuck at [rad] (NaN: working);
+    drifts: parameter drifts under way.
+    """
+
+    powered: NDArray
+    brake_engaged: NDArray
+    jammed: NDArray
+    frozen_angle: NDArray
+    drifts: tuple[Drift, ...] = ()
+
+    def packed(self) -> tuple[NDArray, NDArray]:
+        """(mode (n_drives, 4), drifts (n, 5)) as the compiled equations take them."""
+        mode = np.ascontiguousarray(np.column_stack([
+            self.powered.astype(float), self.brake_engaged.astype(float),
+            self.jammed.astype(float), self.frozen_angle.astype(float)]))
+        drifts = np.array([[d.drive, DRIFT_CODES[d.parameter], d.start, d.factor, d.duration]
+                           for d in self.drifts], dtype=float).reshape(-1, 5)
+        return mode, drifts
+
+
+@dataclass(frozen=True)
+class StateLayout:
+    """Where each part's states sit in the state vector.
+
+    ``rail_q[r]``, ``rail_v[r]``: slices of rail r's modal coordinates and rates;
+    ``unit_state`` (n_drives, 8): each drive unit's state indices (current, motor
+    angle, motor speed, cam angle, cam speed, then the cascade's three integrators; -1
+    where the unit has none); ``controller``: the slice of a controller's own states
+    (one outside the compiled equations)."""
+
+    rail_q: tuple[slice, ...]
+    rail_v: tuple[slice, ...]
+    unit_state: NDArray
+    controller: slice
+    size: int
+    state_names: tuple[str, ...]
+
+    @property
+    def n_drives(self) -> int:
+        return int(self.unit_state.shape[0])
+
+    @property
+    def n_controller(self) -> int:
+        return self.controller.stop - self.controller.start
+
+    def modal(self, rail: int) -> slice:
+        return self.rail_q[rail]
+
+    def modal_rate(self, rail: int) -> slice:
+        return self.rail_v[rail]
+
+    def drive_state(self, drive: int, state: int) -> int:
+        """The index of drive state ``state`` (:data:`switchtwin.parts.drive.DRIVE_STATES`)."""
+        return int(self.unit_state[drive, state])
+
+    def names(self, drive_names: tuple[str, ...] | None = None) -> list[str]:
+        return list(self.state_names)
+
+
+@dataclass(frozen=True)
+class Interaction:
+    """Kinematics and forces at the bearers; arrays may carry a leading time axis.
+
+    Shapes: per drive (..., n_drives); per rail and bearer (..., n_rails, n_bearers)
+    (NaN where a bearer is not on a rail); per bearer (..., n_bearers) (NaN without a
+    hopper).  Forces in N, torques in N m, lengths in m.
+    """
+
+    node_lateral: NDArray
+    node_vertical: NDArray
+    node_lateral_rate: NDArray
+    node_vertical_rate: NDArray
+    pin_lateral: NDArray
+    pin_vertical: NDArray
+    pin_force_lateral: NDArray
+    pin_force_vertical: NDArray
+    deck_force: NDArray
+    hopper_force_lateral: NDArray
+    hopper_force_vertical: NDArray
+    load_torque: NDArray
+    node_force_lateral: NDArray
+    node_force_vertical: NDArray
+
+
+def _cascade_of(controller: object) -> CascadedPI | None:
+    return controller if isinstance(controller, CascadedPI) else None
+
+
+class SwitchSystem:
+    """The switch with a plugged-in controller (see the module docstring)."""
+
+    def __init__(self, design: Design, controller: Controller,
+                 rail_basis: str | None = None, assembly: Assembly | None = None) -> None:
+        self.design = design
+        self.controller = controller
+        cascade = _cascade_of(controller)
+        if assembly is None:
+            command = None if cascade is None else (
+                np.array(cascade.command.steps, dtype=float).reshape(-1, 2),
+                cascade.command.duration, cascade.command.initial)
+            assembly = Assembly(design, None if cascade is None else cascade.gains, command,
+                                rail_basis, 0 if cascade is not None else controller.n_states)
+        self.assembly = assembly
+        self.packed = assembly.packed
+        self.work = eq.work_for(self.packed)
+        self.rail_basis = assembly.rail_basis
+        self.drive_names = assembly.drive_names
+        self.rail_names = tuple(body.name for body in assembly.bodies)
+        self.bearer_names = tuple(b.name for b in design.bearers)
+        self.layout = StateLayout(tuple(assembly.rail_q), tuple(assembly.rail_v),
+                                  assembly.unit_state, assembly.controller,
+                                  assembly.n_states, tuple(assembly.state_names()))
+        self.compiled_controller = cascade is not None
+        n = self.layout.n_drives
+        self._inputs = np.full((n, eq.N_INPUTS), np.nan)
+        self._inputs[:, eq.IN_SPEED_ADD] = 0.0
+        self._node_index = self._labels()
+
+    # -- labels ---------------------------------------------------------------------------
+    def _labels(self) -> dict:
+        """Index maps from the assembly's ports and connectors to the result's labels."""
+        assembly = self.assembly
+        rails, bearers = self.rail_names, self.bearer_names
+        port = np.full((len(rails), len(bearers)), -1, dtype=np.int64)
+        for p, item in enumerate(assembly.ports):
+            port[item.rail, bearers.index(item.bearer)] = p
+        pin = np.full(len(self.drive_names), -1, dtype=np.int64)
+        deck = np.full((len(rails), len(bearers)), -1, dtype=np.int64)
+        hopper = np.full(len(bearers), -1, dtype=np.int64)
+        for c, con in enumerate(assembly.connectors):
+            if con.drive >= 0:
+                pin[con.drive] = c
+            elif con.kind == "deck":
+                item = assembly.ports[con.ports[0]]
+                deck[item.rail, bearers.index(item.bearer)] = c
+            elif con.kind == "hopper" and hopper[bearers.index(
+                    assembly.ports[con.ports[0]].bearer)] < 0:
+                hopper[bearers.index(assembly.ports[con.ports[0]].bearer)] = c
+        return {"port": port, "pin": pin, "deck": deck, "hopper": hopper}
+
+    @property
+    def n_states(self) -> int:
+        return self.layout.size
+
+    @property
+    def fe_rail(self):
+        """The first rail's FE model."""
+        return self.assembly.bodies[0].fe_rail
+
+    @property
+    def rail(self):
+        """The first rail's modal basis."""
+        return self.assembly.bodies[0].modal
+
+    @property
+    def bearer_nodes(self) -> list[int]:
+        """FE node of each bearer on the first rail."""
+        body = self.assembly.bodies[0]
+        return [body.port_nodes[body.port_bearers.index(b)] for b in self.bearer_names
+                if b in body.port_bearers]
+
+    def drive_states(self, x: NDArray) -> NDArray:
+        """Drive states reshaped to (..., n_drives, 5)."""
+        return x[..., self.layout.unit_state[:, :5]]
+
+    def initial_mode(self) -> DriveMode:
+        n = self.layout.n_drives
+        return DriveMode(np.ones(n, dtype=bool), np.zeros(n, dtype=bool),
+                         np.zeros(n, dtype=bool), np.full(n, np.nan))
+
+    def sensors(self, x: NDArray, mode: DriveMode | None = None) -> Sensors:
+        """Sensor readings.  An unpowered drive's current reads exactly 0 (open circuit);
+        a frozen cam-angle sensor reads the value it froze at."""
+        states = self.drive_states(x)
+        current, cam_angle = states[..., CURRENT], states[..., CAM_ANGLE]
+        if mode is not None:
+            current = np.where(mode.powered, current, 0.0)
+            cam_angle = np.where(np.isnan(mode.frozen_angle), cam_angle, mode.frozen_angle)
+        return Sensors(current, states[..., MOTOR_ANGLE], states[..., MOTOR_SPEED], cam_angle,
+                       states[..., CAM_SPEED], None if mode is None else mode.powered)
+
+    # -- the equations ---------------------------------------------------------------------
+    def inputs(self, t: float, x: NDArray | None = None, mode: DriveMode | None = None
+               ) -> NDArray:
+        """The compiled units' inputs at ``t`` (:data:`switchtwin.equations.IN_VOLTAGE`
+        ...): a controller outside gives the voltages, an opened cascade its injection."""
+        inputs = self._inputs.copy()
+        controller = self.controller
+        if self.compiled_controller:
+            if controller.opened is not None:
+                injected = (controller.injection(t) if callable(controller.injection)
+                            else controller.injection)
+                column = eq.IN_SPEED_ADD if controller.additive else eq.IN_SPEED_SET
+                inputs[controller.opened, column] = injected
+        else:
+            sensors = self.sensors(x, mode)
+            inputs[:, eq.IN_VOLTAGE] = controller.voltage(t, x[self.layout.controller],
+                                                          sensors)
+        return inputs
+
+    def rhs(self, t: float, x: NDArray, mode: DriveMode) -> NDArray:
+        """dx/dt of the whole switch (the compiled equations); ``x`` may be (n, N)."""
+        if x.ndim > 1:
+            return np.array([self.rhs(t, row, mode) for row in x])
+        x = np.ascontiguousarray(x, dtype=float)
+        packed, drifts = mode.packed()
+        out = np.zeros_like(x)
+        inputs = self.inputs(t, x, mode)
+        eq.rhs(float(t), x, out, self.packed, packed, drifts, inputs, self.work, False)
+        if not self.compiled_controller and self.layout.n_controller:
+            applied = np.where(mode.powered, np.clip(inputs[:, eq.IN_VOLTAGE],
+                                                     -self.design.drive.supply_voltage,
+                                                     self.design.drive.supply_voltage), 0.0)
+            out[self.layout.controller] = self.controller.derivative(
+                t, x[self.layout.controller], self.sensors(x, mode), applied)
+        return out
+
+    def jacobian(self, t: float, x: NDArray, mode: DriveMode) -> NDArray:
+        """d(rhs)/dx: assembled from the parts' analytic local Jacobians where the
+        controller is compiled; else by forward differences."""
+        x = np.ascontiguousarray(x, dtype=float)
+        if self.compiled_controller:
+            packed, drifts = mode.packed()
+            jac = np.zeros((x.size, x.size))
+            eq.full_jacobian(float(t), x, jac, self.packed, packed, drifts,
+                             self.inputs(t, x, mode), self.work)
+            return jac
+        step = 1.5e-8 * np.maximum(np.abs(x), self.absolute_tolerance(1e3))
+        base = self.rhs(t, x, mode)
+        columns = []
+        for k in range(x.size):
+            trial = x.copy()
+            trial[k] += step[k]
+            columns.append((self.rhs(t, trial, mode) - base) / step[k])
+        return np.array(columns).T
+
+    def absolute_tolerance(self, scale: float = 1.0) -> NDArray:
+        """Per-state absolute tolerances, times ``scale``: 10 nm and 1 um/s at the
+        bearer nodes (through the modal shapes), 1 uA, 1 urad at the cam (n urad at
+        the motor), 1e-4 rad/s, 1e-6 on controller states."""
+        lay, sw = self.layout, self.packed
+        atol = np.full(lay.size, 1e-6)
+        for r, (q, v) in enumerate(zip(lay.rail_q, lay.rail_v, strict=True)):
+            first, count = sw.rail_modes[r, :2]
+            dofs = slice(sw.rail_dofs[r, 0], sw.rail_dofs[r, 0] + sw.rail_dofs[r, 1])
+            size = np.maximum(np.abs(sw.shape[dofs, :count]).max(axis=0), 1e-12)
+            atol[q] = 1e-8 / size
+            atol[v] = 1e-6 / size
+        for d in range(lay.n_drives):
+            ratio = self.assembly.units[d].parameters.gear_ratio
+            atol[lay.unit_state[d, :5]] = (1e-6, 1e-6 * ratio, 1e-4, 1e-6, 1e-4)
+        return atol * scale
+
+    # -- outputs ---------------------------------------------------------------------------
+    def interaction(self, x: NDArray) -> Interaction:
+        """All bearer kinematics and forces for state(s) ``x``."""
+        states = np.ascontiguousarray(np.atleast_2d(x), dtype=float)
+        n = states.shape[0]
+        mode = self.initial_mode()
+        outputs = self.outputs(np.zeros(n), states, np.zeros(n, dtype=np.int64), [mode])
+        if np.ndim(x) == 1:
+            return Interaction(*(value[0] for value in vars(outputs["interaction"]).values()))
+        return outputs["interaction"]
+
+    def outputs(self, times: NDArray, states: NDArray, segment: NDArray,
+                modes: list[DriveMode], inputs: list[NDArray] | None = None) -> dict:
+        """Everything a run's samples show, compiled: {"interaction": Interaction,
+        "voltage", "friction_torque", "gearhead_torque", "load_torque": (n, n_drives)}.
+        ``segment`` gives each sample's index into ``modes`` (and ``inputs``)."""
+        sw = self.packed
+        n, n_units = states.shape[0], self.layout.n_drives
+        packed = np.array([m.packed()[0] for m in modes]).reshape(len(modes), n_units, 4)
+        drifts = np.array([[k, *row] for k, m in enumerate(modes) for row in m.packed()[1]],
+                          dtype=float).reshape(-1, 6)
+        if inputs is None:
+            inputs = [self._inputs] * len(modes)
+        inputs = np.array(inputs, dtype=float).reshape(len(modes), n_units, eq.N_INPUTS)
+        n_dofs, n_con = sw.dof_rail.size, sw.con_kind.size
+        port_u, port_v = np.empty((n, n_dofs)), np.empty((n, n_dofs))
+        con_out = np.empty((n, n_con, 5))
+        torque, voltage = np.empty((n, n_units)), np.empty((n, n_units))
+        friction, gearhead = np.empty((n, n_units)), np.empty((n, n_units))
+        eq.sample_outputs(np.ascontiguousarray(times, dtype=float),
+                          np.ascontiguousarray(states, dtype=float),
+                          np.ascontiguousarray(segment, dtype=np.int64), packed, drifts,
+                          inputs, sw, self.work, port_u, port_v, con_out, torque, voltage,
+                          friction, gearhead)
+        index = self._node_index
+
+        def per_node(values: NDArray, selector: NDArray) -> NDArray:
+            out = np.full((n, *selector.shape), np.nan)
+            valid = selector >= 0
+            out[:, valid] = values[:, selector[valid]]
+            return out
+
+        port = index["port"]
+        lateral, vertical = per_node(port_u, 2 * port), per_node(port_u, 2 * port + 1)
+        lateral_rate = per_node(port_v, 2 * port)
+        vertical_rate = per_node(port_v, 2 * port + 1)
+        pin = index["pin"]
+        pin_force_y = np.where(pin >= 0, con_out[:, pin, 0], 0.0)
+        pin_force_z = np.where(pin >= 0, con_out[:, pin, 1], 0.0)
+        pin_y, pin_z = self._pin_positions(states)
+        deck = np.where(index["deck"] >= 0, con_out[:, index["deck"], 1], 0.0)
+        deck = np.where(port >= 0, deck, np.nan)
+        hopper = index["hopper"]
+        hopper_y = np.where(hopper >= 0, con_out[:, hopper, 0], np.nan)
+        hopper_z = np.where(hopper >= 0, con_out[:, hopper, 1], np.nan)
+        node_fy = np.zeros((n, len(self.rail_names), len(self.bearer_names)))
+        node_fz = np.zeros_like(node_fy)
+        forces = np.zeros((n, n_dofs))
+        for c, con in enumerate(self.assembly.connectors):
+            for slot, p in enumerate(con.ports):
+                forces[:, 2 * p] += con_out[:, c, 2 * slot]
+                forces[:, 2 * p + 1] += con_out[:, c, 2 * slot + 1]
+        node_fy, node_fz = per_node(forces, 2 * port), per_node(forces, 2 * port + 1)
+        interaction = Interaction(lateral, vertical, lateral_rate, vertical_rate, pin_y, pin_z,
+                                  pin_force_y, pin_force_z, deck, hopper_y, hopper_z, torque,
+                                  node_fy, node_fz)
+        return {"interaction": interaction, "voltage": voltage, "friction_torque": friction,
+                "gearhead_torque": gearhead, "load_torque": torque}
+
+    def _pin_positions(self, states: NDArray) -> tuple[NDArray, NDArray]:
+        theta = states[:, self.layout.unit_state[:, CAM_ANGLE]]
+        units = self.assembly.units
+        ay = np.array([u.cam_lateral_radius for u in units])
+        az = np.array([u.cam_vertical_radius for u in units])
+        clearance = np.array([u.cam_clearance for u in units])
+        values = np.vectorize(_crank, otypes=[float] * 6)(theta, ay, az, clearance)
+        return values[0], values[1]
+
+    def applied_voltages(self, times: NDArray, x: NDArray, mode: DriveMode) -> NDArray:
+        """The applied voltage at each of ``times`` (n,) for states ``x`` (n, N) [V]."""
+        n = len(times)
+        if self.compiled_controller and self.controller.opened is None:
+            return self.outputs(times, x, np.zeros(n, dtype=np.int64), [mode])["voltage"]
+        return np.array([self.outputs(np.array([t]), row[None, :], np.zeros(1, dtype=np.int64),
+                                      [mode], [self.inputs(float(t), row, mode)])["voltage"][0]
+                         for t, row in zip(times, x, strict=True)]).reshape(
+                             n, self.layout.n_drives)
+
+    def gearhead_torque(self, x: NDArray) -> NDArray:
+        """T_go [N m] per drive for states x (n, N)."""
+        states = np.atleast_2d(x)
+        n = states.shape[0]
+        return self.outputs(np.zeros(n), states, np.zeros(n, dtype=np.int64),
+                            [self.initial_mode()])["gearhead_torque"]
+
+    # -- equilibrium --------------------------------------------------------------------------
+    def equilibrium(self, cam_angles: NDArray | float = 0.0,
+                    mode: DriveMode | None = None,
+                    step: float = np.deg2rad(2.0)) -> NDArray:
+        """Static equilibrium with the cams held at ``cam_angles`` [rad].
+
+        Rails at rest under self-weight on their decks, pins at their angles,
+        gearheads twisted to carry the load torque, currents holding it.
+        With unilateral contacts the static problem has several solutions
+        (a rail left behind by pins that were teleported away is one), so the
+        cams are turned from 0 to their angles in steps of at most ``step``,
+        each solve starting from the last: the equilibrium reached by a slow
+        turn.
+        """
+        rest = mode is None and np.all(np.asarray(cam_angles) == 0.0)
+        if rest and "_rest_state" in self.__dict__:        # the start of every run
+            return self.__dict__["_rest_state"].copy()
+        lay = self.layout
+        mode = mode or self.initial_mode()
+        targets = np.broadcast_to(np.asarray(cam_angles, dtype=float), (lay.n_drives,))
+        n_steps = max(1, int(np.ceil(np.abs(targets).max() / step)))
+        ports = None
+        for fraction in np.linspace(0.0, 1.0, n_steps + 1)[1 if n_steps > 1 else 0:]:
+            x, ports = self._static_solve(fraction * targets, ports)
+        eq.forces(x, self.packed, self.work)
+        load = self.work.torque.copy()
+        for d, unit in enumerate(self.assembly.units):
+            p = unit.parameters
+            s = lay.unit_state[d]
+            x[s[MOTOR_ANGLE]] = p.gear_ratio * (x[s[CAM_ANGLE]] + load[d] / p.gearhead_stiffness)
+            x[s[CURRENT]] = (load[d] / (p.gear_ratio * p.torque_constant) if mode.powered[d]
+                             else 0.0)
+        currents = x[lay.unit_state[:, CURRENT]]
+        resistance = np.array([u.parameters.resistance for u in self.assembly.units])
+        holding_voltage = np.where(mode.powered, resistance * currents, 0.0)
+        initial = self.controller.initial_state(self.sensors(x, mode), holding_voltage)
+        if self.compiled_controller:
+            # The cascade's states are (position, speed, current) integrators per loop.
+            n = lay.n_drives
+            x[lay.unit_state[:, 5:].T.ravel()] = np.asarray(initial).reshape(3, n).ravel()
+        else:
+            x[lay.controller] = initial
+        if rest:
+            self.__dict__["_rest_state"] = x.copy()
+        return x
+
+    def _static_solve(self, cam_angles: NDArray, start_ports: NDArray | None
+                      ) -> tuple[NDArray, NDArray]:
+        """Rails in static equilibrium with the pins at ``cam_angles``; returns (x, ports)."""
+        lay, sw = self.layout, self.packed
+        x = np.zeros(lay.size)
+        x[lay.unit_state[:, CAM_ANGLE]] = cam_angles
+        blocks = []
+        for r in range(len(self.rail_names)):
+            first, count = sw.rail_modes[r, :2]
+            dofs = np.arange(sw.rail_dofs[r, 0], sw.rail_dofs[r, 0] + sw.rail_dofs[r, 1])
+            phi = sw.shape[dofs, :count]
+            inverse = 1.0 / sw.omega2[first:first + count]
+            flexibility = (phi * inverse) @ phi.T
+            gravity_u = phi @ (inverse * sw.gravity[first:first + count])
+            blocks.append((r, dofs, phi, inverse, np.linalg.inv(flexibility), flexibility,
+                           gravity_u, first, count))
+        gravity_u = np.zeros(sw.dof_rail.size)
+        for r, dofs, _, _, _, _, g_u, _, _ in blocks:
+            gravity_u[dofs] = g_u
+
+        def with_ports(ports: NDArray) -> NDArray:
+            """The state whose rails hold the port displacements ``ports`` statically:
+            F = flex^-1 (u - u_gravity), q = Omega^-2 (Phi_p^T F + Phi^T F_gravity)."""
+            trial = x.copy()
+            for r, dofs, phi, inverse, flex_inverse, _, g_u, first, count in blocks:
+                force = flex_inverse @ (ports[dofs] - g_u)
+                trial[lay.rail_q[r]] = inverse * (phi.T @ force + sw.gravity[first:first + count])
+            return trial
+
+        def residual(ports: NDArray) -> NDArray:
+            """u - u_gravity - flex F_contact(u) [mm]: zero at equilibrium."""
+            eq.forces(with_ports(ports), sw, self.work)
+            out = np.empty_like(ports)
+            for _, dofs, _, _, _, flexibility, g_u, _, _ in blocks:
+                out[dofs] = ports[dofs] - g_u - flexibility @ self.work.port_f[dofs]
+            return 1e3 * out
+
+        pins = np.zeros(sw.dof_rail.size)
+        for c, con in enumerate(self.assembly.connectors):
+            if con.drive >= 0:
+                unit = self.assembly.units[con.drive]
+                py, pz = _crank(cam_angles[con.drive], unit.cam_lateral_radius,
+                                unit.cam_vertical_radius, unit.cam_clearance)[:2]
+                pins[2 * con.ports[0]], pins[2 * con.ports[0] + 1] = py, pz
+        lifted = pins.copy()
+        lifted[1::2] = np.maximum(lifted[1::2], 0.0)
+        starts = [] if start_ports is None else [start_ports]
+        starts += [gravity_u, pins, lifted]
+        best = None
+        for start in starts:
+            for method in ("hybr", "lm"):
+                solution = root(residual, start, method=method, options={"xtol": 1e-14})
+                error = np.abs(residual(solution.x)).max()
+                if best is None or error < best[0]:
+                    best = (error, solution.x)
+                if error < 1e-7:
+                    break
+            if best[0] < 1e-7:
+                break
+        if best[0] >= 1e-7:
+            raise SwitchtwinError(f"no static equilibrium found with the cams at "
+                                  f"{np.rad2deg(cam_angles)} deg (residual {best[0]:.2e} mm)")
+        return with_ports(best[1]), best[1]
+
+    def with_controller(self, controller: Controller) -> SwitchSystem:
+        """The same switch with another controller (its bodies are shared, not rebuilt)."""
+        cascade = _cascade_of(controller)
+        same_kind = (cascade is not None) == self.compiled_controller and (
+            cascade is not None or controller.n_states == self.layout.n_controller)
+        clone = object.__new__(SwitchSystem)
+        clone.__dict__.update(self.__dict__)
+        clone.__dict__.pop("_fast_path", None)
+        clone.__dict__.pop("_rest_state", None)
+        clone.controller = controller
+        if not same_kind or cascade is not None:
+            command = None if cascade is None else (
+                np.array(cascade.command.steps, dtype=float).reshape(-1, 2),
+                cascade.command.duration, cascade.command.initial)
+            assembly = _reassemble(self.assembly, cascade, command,
+                                   0 if cascade is not None else controller.n_states)
+            clone.__init__(self.design, controller, assembly=assembly)
+        return clone
+
+    def controller_events(self, duration: float) -> list:
+        """Sample events of a sampled controller (none for a continuous one)."""
+        from switchtwin.solve import ScheduledEvent
+
+        period = getattr(self.controller, "period", None)
+        if period is None:
+            return []
+        lay = self.layout
+
+        def sample(t: float) -> Callable:
+            def apply(mode: DriveMode, x: NDArray) -> tuple[DriveMode, NDArray]:
+                x = x.copy()
+                x[lay.controller] = self.controller.sample(t, x[lay.controller],
+                                                           self.sensors(x, mode))
+                return mode, x
+            return apply
+
+        times = np.arange(period, duration, period)
+        return [ScheduledEvent(float(t), sample(float(t)), "controller sample") for t in times]
+
+
+def _reassemble(assembly: Assembly, cascade: CascadedPI | None, command, n_external: int
+                ) -> Assembly:
+    """``assembly`` with another controller: the bodies are kept (no new eigensolution)."""
+    clone = object.__new__(Assembly)
+    clone.__dict__.update(assembly.__dict__)
+    clone.cascade_gains = None if cascade is None else cascade.gains
+    clone.command = command
+    clone.n_external = n_external
+    clone.unit_size = 8 if cascade is not None else 5
+    clone._layout()
+    clone.mirror = clone._find_mirror()
+    clone.packed = clone._pack()
+    return clone
+
+
+def _crank(theta, lateral, vertical, clearance):
+    from switchtwin.parts.cam import crank
+
+    return crank(float(theta), float(lateral), float(vertical), float(clearance))
+
