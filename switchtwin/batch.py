@@ -79,7 +79,8 @@ def fault_campaign(design: Design, fault_times: int = 100, perturbed: int = 100,
     start, end = base.commands[0][0], base.commands[0][0] + design.controller().command_duration
     times = np.linspace(start, end, fault_times)
     groups = [(name,) for name in design.drive_names] + [
-        (f"{b.name}M1", f"{b.name}M2") for b in design.bearers]
+        tuple(d.name for d in design.drives if d.bearer == b.name) for b in design.bearers]
+    groups = list(dict.fromkeys(group for group in groups if group))
     cases = [Case(f"{'+'.join(drives)}@{t:.3f}s", design,
                   dataclasses.replace(base, faults=(PowerLoss(drives, float(t)),)))
              for drives in groups for t in times]

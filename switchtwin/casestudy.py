@@ -117,7 +117,8 @@ def _comparisons(scenario: Scenario, metrics: ThrowMetrics, duration: float
             if scenario.faults:
                 note += "; and " + FAILURE_NOTE
         rows.append(("settling time [s]", settling, paper.settling, note))
-    if paper.peak_current is not None and paper.peak_current_drive is not None:
+    if (paper.peak_current is not None and paper.peak_current_drive is not None
+            and paper.peak_current_drive in metrics.peak_current):
         peak = metrics.peak_current[paper.peak_current_drive]
         note = ""
         if abs(_relative(peak, paper.peak_current)) > EXPLAIN_ABOVE:
@@ -140,12 +141,13 @@ def _outcome(run: ScenarioRun, metrics: ThrowMetrics) -> tuple[bool, str]:
     if completed:
         return True, (f"the throw completes: {first.name} at {1e3 * throw:.2f} mm "
                       f"(cam throw {2e3 * first.cam_radius:.1f} mm)")
+    rail = design.rails[0].name
     result = run.result
     time = result.time
     window = time <= run.scenario.forward_end
     stopped = {d: np.rad2deg(result.signal("cam_angle", drive=d)[window][-1])
                for d in result.drives}
-    heights = {b.name: result.signal("vertical", bearer=b.name, rail="A")[window][-1]
+    heights = {b.name: result.signal("vertical", bearer=b.name, rail=b.rails[0])[window][-1]
                for b in design.bearers}
     lifts = ", ".join(f"{name} {1e3 * z:.1f} mm" for name, z in heights.items())
     return False, (f"the throw does not complete: {first.name} rests at {1e3 * throw:.2f} mm "
@@ -154,9 +156,14 @@ def _outcome(run: ScenarioRun, metrics: ThrowMetrics) -> tuple[bool, str]:
                                                        for d, a in stopped.items()))
 
 
+def _dead(design: Design, faults) -> dict[str, float]:
+    """The drives that lose power in ``faults``, with the time each does [s]."""
+    return {d: fault.time for fault in faults if hasattr(fault, "drive_names")
+            for d in fault.drive_names(design)}
+
+
 def _failed_drives(run: ScenarioRun) -> list[str]:
-    dead = {d for fault in run.scenario.all_faults(run.design)
-            for d in getattr(fault, "drives", ())}
+    dead = _dead(run.design, run.scenario.all_faults(run.design))
     return [d for d in run.design.drive_names if d in dead]
 
 
@@ -169,18 +176,18 @@ def _failed_note(run: ScenarioRun) -> str:
     result, design = run.result, run.design
     time = result.time
     window = time <= run.scenario.forward_end
-    p = design.drive
     width = getattr(design.contact, "hopper_width", None)
-    cuts = {d: f.time for f in run.scenario.all_faults(design)
-            for d in getattr(f, "drives", ())}
+    cuts = _dead(design, run.scenario.all_faults(design))
     parts = []
     for drive in failed:
         angle = result.signal("cam_angle", drive=drive)
         after = window & (time >= cuts[drive])
         moved = np.rad2deg(np.ptp(angle[after])) if after.any() else 0.0
         final = np.rad2deg(angle[window][-1])
-        bearer, rail = drive[:-2], "A" if drive.endswith("M1") else "B"
-        pin_y = design.bearer(bearer).cam_radius * (1 - np.cos(angle[window][-1]))
+        spec = design.drive_spec(drive)
+        bearer, rail = spec.bearer, spec.rail
+        p = design.drive_parameters(spec)
+        pin_y = design.cam_radii(spec)[0] * (1 - np.cos(angle[window][-1]))
         offset = pin_y - result.signal("lateral", bearer=bearer, rail=rail)[window][-1]
         force = result.signal("pin_force_vertical", drive=drive)[window][-1]
         if design.brake and moved < 1.0:
@@ -197,6 +204,7 @@ def _failed_note(run: ScenarioRun) -> str:
                        f"outside the {1e3 * width:.0f} mm hopper")
                     + (f" and carries {force:.0f} N" if force > 1.0 else ""))
         parts.append(f"{drive} {how}")
+    p = design.drive_parameters(design.drive_spec(failed[0]))
     resistance = (f"holding brake {p.brake_torque:g} N m at the motor plus gearhead friction"
                   if design.brake else
                   f"gearhead friction only: {p.gearhead_coulomb_torque:g} N m Coulomb, "
@@ -208,9 +216,9 @@ def report_scenario(run: ScenarioRun, margins: Margins | None = None) -> Scenari
     """Metrics, requirements and paper comparison of one run."""
     scenario, design = run.scenario, run.design
     command_time, target = scenario.commands[0]
-    powered = [d for d in design.drive_names
-               if d[:-2] in scenario.powered_bearers
-               and not any(getattr(f, "drives", ()) and d in f.drives for f in scenario.faults)]
+    failing = _dead(design, scenario.faults)
+    powered = [d.name for d in design.drives
+               if d.bearer in scenario.powered_bearers and d.name not in failing]
     metrics = throw_metrics(run.result, command_time, scenario.forward_end, 0.0, target,
                             powered)
     tables = paper_tables()
@@ -234,10 +242,11 @@ def report_scenario(run: ScenarioRun, margins: Margins | None = None) -> Scenari
                           completed, outcome)
 
 
-def margin_report(design: Design, sweep: bool = True, drive: str = "B1M1",
+def margin_report(design: Design, sweep: bool = True, drive: str | None = None,
                   angle_deg: float = 90.0) -> MarginReport:
-    """Margins of ``drive``'s loop by linearisation and (optionally) by a sweep of
-    three frequencies around each crossover."""
+    """Margins of ``drive``'s loop (default: the design's first drive) by linearisation and
+    (optionally) by a sweep of three frequencies around each crossover."""
+    drive = drive or design.drive_names[0]
     model = linearise_loop(design, drive, angle_deg)
     frequencies = np.logspace(-2, 4.5, 600)
     response = loop_response(model, frequencies)
@@ -266,7 +275,7 @@ def controller_rows(design: Design, settings: SolverSettings) -> list[Controller
     for name in design.controllers:
         run = run_scenario(design, forward, settings, controller=name)
         step = report_scenario(run).metrics
-        drive = "B1M1"
+        drive = design.drive_names[0]
         rows.append(ControllerRow(name, step.step[drive].rise_time, step.step[drive].settling_time,
                                   step.peak_current[drive],
                                   paper.get("C_final" if name == "final" else name),

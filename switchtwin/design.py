@@ -31,7 +31,8 @@ KG_CM2 = 1e-4
 N_PER_MM = 1e3
 
 #: Bundled designs, by short name.
-BUNDLED = {"repoint": "repoint.toml"}
+BUNDLED = {"repoint": "repoint.toml", "long-stub": "long-stub.toml",
+           "repoint-single-drive": "repoint-single-drive.toml"}
 #: Contact laws a design may name.
 CONTACT_LAWS = ("pin-in-slot", "paper")
 #: Rail bases a design may name.

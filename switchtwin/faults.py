@@ -12,7 +12,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from switchtwin.actuation.drive import CAM_ANGLE, CAM_SPEED, CURRENT
+from switchtwin.parts.drive import CAM_ANGLE, CAM_SPEED, CURRENT
 from switchtwin.errors import InputError, require_nonnegative, require_positive
 from switchtwin.solve import ScheduledEvent
 from switchtwin.system import Drift, DriveMode, SwitchSystem
@@ -29,16 +29,14 @@ def _drive_indices(system: SwitchSystem, drives: tuple[str, ...]) -> NDArray:
 
 
 def _drive_block(system: SwitchSystem, x: NDArray) -> NDArray:
-    return x[system.layout.drives].reshape(system.layout.n_drives, 5)
+    return x[system.layout.unit_state[:, :5]]
 
 
 def _with_drive_state(system: SwitchSystem, x: NDArray, indices: NDArray, state: int,
                       value: float) -> NDArray:
     """A copy of ``x`` with drive state ``state`` of the ``indices`` drives set to ``value``."""
     x = x.copy()
-    states = _drive_block(system, x)
-    states[indices, state] = value
-    x[system.layout.drives] = states.ravel()
+    x[system.layout.unit_state[indices, state]] = value
     return x
 
 
@@ -52,15 +50,27 @@ class PowerLoss:
 
     drives: tuple[str, ...]
     time: float
+    bearer: str | None = None
 
     def __post_init__(self) -> None:
         require_nonnegative("fault.time", self.time, "s")
-        if not self.drives:
+        if not self.drives and self.bearer is None:
             raise InputError("fault.drives", self.drives, "at least one drive name")
+
+    def drive_names(self, design) -> tuple[str, ...]:
+        """The drives that lose power (a bearer's: every drive on it)."""
+        if self.bearer is None:
+            return self.drives
+        names = tuple(d.name for d in design.drives if d.bearer == self.bearer)
+        if not names:
+            raise InputError("fault.bearer", self.bearer,
+                             f"a bearer with drives, one of "
+                             f"{sorted({d.bearer for d in design.drives})}")
+        return names
 
     def event(self, system: SwitchSystem) -> ScheduledEvent:
         """The scheduled event that applies this fault to ``system``."""
-        indices = _drive_indices(system, self.drives)
+        indices = _drive_indices(system, self.drive_names(system.design))
         brake = system.design.brake
 
         def apply(mode: DriveMode, x: NDArray) -> tuple[DriveMode, NDArray]:
@@ -71,10 +81,12 @@ class PowerLoss:
             return (replace(mode, powered=powered, brake_engaged=engaged),
                     _with_drive_state(system, x, indices, CURRENT, 0.0))
 
-        return ScheduledEvent(self.time, apply, f"power loss {'+'.join(self.drives)}")
+        return ScheduledEvent(self.time, apply,
+                              f"power loss {'+'.join(self.drive_names(system.design))}")
 
     def describe(self) -> str:
-        return f"{'+'.join(self.drives)} lose power at {self.time:g} s"
+        who = "+".join(self.drives) if self.bearer is None else f"bearer {self.bearer}"
+        return f"{who} lose power at {self.time:g} s"
 
 
 @dataclass(frozen=True)
@@ -168,7 +180,7 @@ Fault = PowerLoss | CamJam | SensorFreeze | ParameterDrift
 
 def bearer_power_loss(system: SwitchSystem, bearer: str, time: float) -> PowerLoss:
     """Both drives of a bearer lose power at ``time`` [s]."""
-    drives = tuple(d for d in system.drive_names if d.startswith(f"{bearer}M"))
+    drives = tuple(d.name for d in system.design.drives if d.bearer == bearer)
     if not drives:
         names = [b.name for b in system.design.bearers]
         raise InputError("fault.bearer", bearer, f"one of {names}")

@@ -10,10 +10,12 @@ Definitions (each computed where it is defined below):
 - overshoot: the largest excursion beyond the final commanded angle, in % of
   the step (0 when it never goes beyond);
 - peak current: max |i| of each motor over the run;
-- lift: the largest vertical displacement of each bearer's rail node (the lower
-  of rails A and B) during the first move, against the bearer's required clearance;
-- throw: each bearer's lateral displacement (rail A) at the end of the first
-  move's window, against 2 r of its cam; B1 must be within 1 mm of it.
+- lift: the largest vertical displacement of each bearer's rail node (the lowest
+  of the rails it is on) during the first move, against the bearer's required
+  clearance;
+- throw: each bearer's lateral displacement (on the first rail it is on) at the
+  end of the first move's window, against 2 r of its cam; B1 must be within 1 mm of
+  it.
 """
 
 from __future__ import annotations
@@ -97,11 +99,14 @@ def throw_metrics(result: Result, command_time: float, window_end: float,
     window = (time >= command_time) & (time <= window_end)
     end = int(np.nonzero(window)[0][-1])
     lift, throw, final = {}, {}, {}
+    rails = result._label_list("rail")
     for bearer in result.bearers:
-        vertical = np.minimum(result.signal("vertical", bearer=bearer, rail="A"),
-                              result.signal("vertical", bearer=bearer, rail="B"))
+        on = [np.asarray(result.signal("vertical", bearer=bearer, rail=rail)) for rail in rails]
+        on = [values for values in on if not np.isnan(values[0])]
+        vertical = np.min(on, axis=0)
         lift[bearer] = float(vertical[window].max())
-        lateral = result.signal("lateral", bearer=bearer, rail="A")
+        lateral = next(values for values in (result.signal("lateral", bearer=bearer, rail=rail)
+                                             for rail in rails) if not np.isnan(values[0]))
         throw[bearer] = float(lateral[end])
         final[bearer] = float(lateral[-1])
     return ThrowMetrics(steps, peaks, lift, throw, final)

@@ -41,24 +41,29 @@ def rail_validation_figure(report: ValidationReport) -> Figure:
 
 
 def run_figure(result: Result, title: str = "") -> Figure:
-    """One run: cam angles, motor currents, and rail A's displacement at the bearers."""
+    """One run: cam angles, motor currents, and the first rail's displacement at its
+    bearers."""
     time = result.time
     figure, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True, constrained_layout=True)
     (angles, currents), (lateral, vertical) = axes
-    for drive in result.drives:
-        style = "-" if drive.endswith("M1") else "--"
+    styles = ("-", "--", ":", "-.")
+    for index, drive in enumerate(result.drives):
+        style = styles[(int(drive[-1]) - 1) % 4 if drive[-1].isdigit() else index % 4]
         angles.plot(time, np.rad2deg(result.signal("cam_angle", drive=drive)), style,
                     label=drive)
         currents.plot(time, result.signal("current", drive=drive), style, label=drive)
+    rail = result._label_list("rail")[0]
     for bearer in result.bearers:
-        lateral.plot(time, 1e3 * result.signal("lateral", bearer=bearer, rail="A"),
-                     label=bearer)
-        vertical.plot(time, 1e3 * result.signal("vertical", bearer=bearer, rail="A"),
+        y = result.signal("lateral", bearer=bearer, rail=rail)
+        if np.isnan(y[0]):
+            continue
+        lateral.plot(time, 1e3 * y, label=bearer)
+        vertical.plot(time, 1e3 * result.signal("vertical", bearer=bearer, rail=rail),
                       label=bearer)
     angles.set_ylabel("cam angle [deg]")
     currents.set_ylabel("armature current [A]")
-    lateral.set_ylabel("rail A lateral at bearer [mm]")
-    vertical.set_ylabel("rail A vertical at bearer [mm]")
+    lateral.set_ylabel(f"rail {rail} lateral at bearer [mm]")
+    vertical.set_ylabel(f"rail {rail} vertical at bearer [mm]")
     for axis in axes.ravel():
         axis.grid(True, alpha=0.3)
         axis.legend(fontsize=7, ncol=3)
@@ -70,7 +75,7 @@ def run_figure(result: Result, title: str = "") -> Figure:
 
 
 def controllers_figure(rows) -> Figure:
-    """Paper Fig. 8: B1M1's cam angle and current for each controller."""
+    """Paper Fig. 8: the first drive's cam angle and current for each controller."""
     figure, (angles, currents) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True,
                                               constrained_layout=True)
     for row in rows:

@@ -6,8 +6,9 @@ unit and meaning in attributes and are indexed by labelled dimensions:
 - ``time`` [s] (an event time appears twice: just before and just after it);
 - ``drive`` ("B1M1", ...): current, voltage, motor and cam angles and speeds,
   gearhead, load and friction torques, pin forces;
-- ``bearer`` ("B1", ...) and ``rail`` ("A", "B"): node displacements, deck
-  forces; per bearer: hopper stretch and force;
+- ``bearer`` ("B1", ...) and ``rail`` ("A", "B", as the design names them): node
+  displacements, deck forces (NaN where a bearer is not on a rail); per bearer: hopper
+  stretch and force (NaN without a hopper);
 - ``profile_time`` and ``x``: rail deflection profiles at chosen times.
 
 Values are SI.  ``to_csv`` writes one flat column per signal with the unit in
@@ -224,7 +225,8 @@ def write_atomic(path: Path, write: Callable[[str], Any]) -> Path:
 
 def build_dataset(time: NDArray, drives: list[str], bearers: list[str],
                   per_drive: dict[str, NDArray], per_node: dict[str, NDArray],
-                  per_bearer: dict[str, NDArray], attributes: dict[str, Any]) -> xr.Dataset:
+                  per_bearer: dict[str, NDArray], attributes: dict[str, Any],
+                  rails: list[str] | None = None) -> xr.Dataset:
     """Assemble the labelled dataset from arrays shaped (time, drive), (time, rail,
     bearer) and (time, bearer)."""
     variables = {}
@@ -238,5 +240,5 @@ def build_dataset(time: NDArray, drives: list[str], bearers: list[str],
         variables[name] = xr.Variable(("time", "bearer"), per_bearer[name],
                                       {"units": unit, "long_name": description})
     coords = {"time": ("time", time, {"units": "s"}), "drive": drives, "bearer": bearers,
-              "rail": ["A", "B"]}
+              "rail": rails or ["A", "B"]}
     return xr.Dataset(variables, coords=coords, attrs=attributes)

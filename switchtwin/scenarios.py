@@ -69,8 +69,7 @@ class Scenario:
         for bearer in self.powered_bearers:
             if bearer not in names:
                 raise InputError("scenario.powered_bearers", bearer, f"names from {names}")
-        dead = tuple(f"{b}M{side}" for b in names if b not in self.powered_bearers
-                     for side in (1, 2))
+        dead = tuple(d.name for d in design.drives if d.bearer not in self.powered_bearers)
         return ([PowerLoss(dead, 0.0)] if dead else []) + list(self.faults)
 
     @property
@@ -89,7 +88,8 @@ def _fault(table: Table) -> Fault:
     if kind == "power_loss":
         if "bearer" in table.data:
             bearer = table.take("bearer")
-            drives = (f"{bearer}M1", f"{bearer}M2")
+            table.finish()
+            return PowerLoss((), moment, bearer=bearer)
         else:
             drives = table.take("drives")
             if not isinstance(drives, list) or not drives:
@@ -174,7 +174,7 @@ def build_controller(design: Design, scenario: Scenario, controller: str | None 
     """The scenario's cascaded controller from the design's gains."""
     chosen = design.controller(controller or scenario.controller)
     command = SigmoidCommand(scenario.commands, chosen.command_duration)
-    cascade = CascadedPI(chosen.gains, command, 2 * len(design.bearers),
+    cascade = CascadedPI(chosen.gains, command, len(design.drives),
                          design.drive.supply_voltage)
     if chosen.sampling_rate > 0:
         return SampledCascade(cascade, 1.0 / chosen.sampling_rate)

@@ -107,51 +107,59 @@ def fast_path(system: SwitchSystem) -> FastPath:
 
 def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[float] = (),
           faults: Sequence[Fault] = ()) -> Result:
-    """Turn a trajectory of ``system`` into a labelled :class:`Result`."""
+    """Turn a trajectory of ``system`` into a labelled :class:`Result` (every output from
+    the compiled equations, in one pass)."""
     x = trajectory.states
-    n = x.shape[0]
-    contact = (fast_path(system).interaction(x) if unsupported_reason(system) is None
-               else system.interaction(x))
+    modes = [segment.mode for segment in trajectory.segments]
+    outputs = system.outputs(trajectory.time, x, trajectory.segment, modes)
+    if not system.compiled_controller or system.controller.opened is not None:
+        # A controller outside, or an injection: the voltages sample by sample.
+        voltage = np.empty((x.shape[0], system.layout.n_drives))
+        for index, segment in enumerate(trajectory.segments):
+            rows = trajectory.segment == index
+            voltage[rows] = system.applied_voltages(trajectory.time[rows], x[rows],
+                                                    segment.mode)
+        outputs["voltage"] = voltage
+    contact = outputs["interaction"]
     sensors = system.sensors(x)
-    voltage = np.empty((n, system.layout.n_drives))
-    friction = np.empty_like(voltage)
     current = sensors.current.copy()
     for index, segment in enumerate(trajectory.segments):
         rows = trajectory.segment == index
-        voltage[rows] = system.applied_voltages(trajectory.time[rows], x[rows], segment.mode)
-        friction[rows] = system.friction_torque(x[rows], segment.mode)
         current[rows] = np.where(segment.mode.powered, current[rows], 0.0)
     per_drive = {
-        "current": current, "voltage": voltage, "motor_angle": sensors.motor_angle,
+        "current": current, "voltage": outputs["voltage"], "motor_angle": sensors.motor_angle,
         "motor_speed": sensors.motor_speed, "cam_angle": sensors.cam_angle,
-        "cam_speed": sensors.cam_speed, "gearhead_torque": system.gearhead_torque(x),
-        "load_torque": contact.load_torque, "friction_torque": friction,
+        "cam_speed": sensors.cam_speed, "gearhead_torque": outputs["gearhead_torque"],
+        "load_torque": outputs["load_torque"], "friction_torque": outputs["friction_torque"],
         "pin_force_lateral": contact.pin_force_lateral,
         "pin_force_vertical": contact.pin_force_vertical,
     }
     per_node = {"lateral": contact.node_lateral, "vertical": contact.node_vertical,
                 "deck_force": contact.deck_force}
+    stretch = _hopper_stretch(system, contact)
     per_bearer = {
-        "hopper_stretch_lateral": contact.node_lateral[:, 1] - contact.node_lateral[:, 0],
-        "hopper_stretch_vertical": contact.node_vertical[:, 1] - contact.node_vertical[:, 0],
+        "hopper_stretch_lateral": stretch[0], "hopper_stretch_vertical": stretch[1],
         "hopper_force_lateral": contact.hopper_force_lateral,
         "hopper_force_vertical": contact.hopper_force_vertical,
     }
     design = system.design
     attributes = {
         "design": design.name, "design_source": design.source,
-        "rail_basis": system.rail_basis, "rail_modes": system.rail.n_modes,
+        "rail_basis": system.rail_basis,
+        "rail_modes": int(sum(body.modal.n_modes for body in system.assembly.bodies)
+                          // len(system.assembly.bodies)),
         "contact_law": design.contact.name, "brake": int(design.brake),
         "faults": "; ".join(f.describe() for f in faults) or "none",
         "segments": "; ".join(f"{s.label} [{s.start:g}, {s.end:g}] s"
                               for s in trajectory.segments if s.label != "controller sample"),
         **{f"solver_{key}": value for key, value in trajectory.statistics.items()},
     }
-    drives, bearers = list(system.drive_names), [b.name for b in design.bearers]
+    drives, bearers = list(system.drive_names), list(system.bearer_names)
+    rails = list(system.rail_names)
 
     def build(attrs: dict) -> xr.Dataset:
         dataset = build_dataset(trajectory.time, drives, bearers, per_drive, per_node,
-                                per_bearer, attrs)
+                                per_bearer, attrs, rails)
         if profile_times:
             dataset = dataset.merge(_profiles(system, trajectory, profile_times))
         return dataset
@@ -160,20 +168,50 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
               **{name: (("time", "rail", "bearer"), values) for name, values in per_node.items()},
               **{name: (("time", "bearer"), values) for name, values in per_bearer.items()}}
     return Result.from_arrays(trajectory.time, {"drive": drives, "bearer": bearers,
-                                                "rail": ["A", "B"]}, arrays, attributes, build)
+                                                "rail": rails}, arrays, attributes, build)
+
+
+def _hopper_stretch(system: SwitchSystem, contact) -> tuple[NDArray, NDArray]:
+    """Per bearer, y and z of its hopper's second rail node minus its first's (NaN without
+    a hopper)."""
+    n = contact.node_lateral.shape[0]
+    lateral = np.full((n, len(system.bearer_names)), np.nan)
+    vertical = np.full_like(lateral, np.nan)
+    for con in system.assembly.connectors:
+        if con.kind != "hopper":
+            continue
+        first, second = (system.assembly.ports[p] for p in con.ports)
+        b = system.bearer_names.index(first.bearer)
+        if np.isnan(lateral[0, b]):
+            lateral[:, b] = (contact.node_lateral[:, second.rail, b]
+                             - contact.node_lateral[:, first.rail, b])
+            vertical[:, b] = (contact.node_vertical[:, second.rail, b]
+                              - contact.node_vertical[:, first.rail, b])
+    return lateral, vertical
 
 
 def _profiles(system: SwitchSystem, trajectory: Trajectory,
               profile_times: Sequence[float]) -> xr.Dataset:
-    """Rail deflection profiles at the samples nearest the requested times."""
-    lay, rail = system.layout, system.rail
+    """Rail deflection profiles at the samples nearest the requested times (rails on one
+    grid of x: the longest rail's nodes, NaN beyond a shorter rail)."""
+    lay, bodies = system.layout, system.assembly.bodies
+    grid = max((body.modal.positions for body in bodies), key=len)
     lateral, vertical, taken = [], [], []
     for moment in profile_times:
         row = int(np.argmin(np.abs(trajectory.time - moment)))
         state: NDArray = trajectory.states[row]
-        q = np.stack([state[lay.modal(r)] for r in (0, 1)])
-        lateral.append(q @ rail.node_lateral.T)
-        vertical.append(q @ rail.node_vertical.T)
+        per_rail_y, per_rail_z = [], []
+        for r, body in enumerate(bodies):
+            q = state[lay.rail_q[r]]
+            y, z = body.modal.node_lateral @ q, body.modal.node_vertical @ q
+            if body.modal.positions.size != grid.size or not np.allclose(
+                    body.modal.positions, grid):
+                y = np.interp(grid, body.modal.positions, y, right=np.nan)
+                z = np.interp(grid, body.modal.positions, z, right=np.nan)
+            per_rail_y.append(y)
+            per_rail_z.append(z)
+        lateral.append(per_rail_y)
+        vertical.append(per_rail_z)
         taken.append(trajectory.time[row])
     dims = ("profile_time", "rail", "x")
     return xr.Dataset(
@@ -182,4 +220,4 @@ def _profiles(system: SwitchSystem, trajectory: Trajectory,
          "profile_vertical": (dims, np.array(vertical), {"units": "m",
                                                         "long_name": "vertical deflection"})},
         coords={"profile_time": ("profile_time", np.array(taken), {"units": "s"}),
-                "x": ("x", rail.positions, {"units": "m"}), "rail": ["A", "B"]})
+                "x": ("x", grid, {"units": "m"}), "rail": list(system.rail_names)})

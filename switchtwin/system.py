@@ -1,49 +1,37 @@
-"""The assembled switch: two modal FE rails, hoppers, decks, cams and drives.
+"""The assembled switch as one ODE system: state layout, right-hand side, Jacobian,
+static equilibrium and outputs, over the compiled equations of its parts.
 
-One state vector with a named layout (:class:`StateLayout`), one right-hand
-side.  Parts and their laws come from the design; the controller that sets
-the motor voltages is plugged in (an open-loop voltage profile, a feedback
-function, or a controller with its own states).
+:class:`SwitchSystem` is built from a design (its topology: rails, bearers,
+drives, links) and a controller.  Its right-hand side and Jacobian are those of
+:mod:`switchtwin.equations`, the same compiled code the fast path runs; the
+reference path (SciPy) integrates them through this class.  A controller is
+either the compiled cascade (:class:`~switchtwin.control.cascade.CascadedPI`,
+three states per drive inside the units) or any object with the
+:class:`Controller` protocol (an open-loop voltage profile, a feedback law, the
+sampled cascade), whose voltages reach the compiled drives as inputs and whose
+states follow the units'.
 
-Forces on rail ``s`` (A or B) at bearer ``b`` (all in y and z, on the node):
-
-- the pin of cam ``B{b}M{s}``: the design's contact law, never tensile;
-- the deck: unilateral, z >= 0;
-- the hopper: a stiff spring-damper to the other rail's node at ``b``.
-
-Each cam's load torque is ``T_L = f_pin . dp/dtheta``.  The discrete mode
-(which drives are powered, whose brakes are on) changes only at events.
+The discrete mode (which drives are powered, whose brakes are on, jams, frozen
+sensors, parameter drifts) changes only at events (:mod:`switchtwin.faults`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import root
 
-from switchtwin.actuation import cam
-from switchtwin.actuation.drive import (
-    CAM_ANGLE,
-    CAM_SPEED,
-    CURRENT,
-    DRIVE_STATES,
-    MOTOR_ANGLE,
-    MOTOR_SPEED,
-    DriveArrays,
-    drive_derivatives,
-    friction_torque,
-    gearhead_torque,
-)
+from switchtwin import equations as eq
+from switchtwin.assembly import Assembly
+from switchtwin.control.cascade import CascadedPI
 from switchtwin.design import Design
 from switchtwin.errors import SwitchtwinError
-from switchtwin.rail.modal import ModalRail
+from switchtwin.parts.drive import CAM_ANGLE, CAM_SPEED, CURRENT, MOTOR_ANGLE, MOTOR_SPEED
 from switchtwin.sensors import Sensors
-
-RAILS = ("A", "B")
 
 
 class Controller(Protocol):
@@ -114,6 +102,10 @@ class Drift:
         return 1.0 + (self.factor - 1.0) * float(progress)
 
 
+#: Codes of the drifting parameters in the compiled equations.
+DRIFT_CODES = {"resistance": 0.0, "torque_constant": 1.0}
+
+
 @dataclass(frozen=True)
 class DriveMode:
     """The discrete state of the drives (arrays per drive).
@@ -131,61 +123,62 @@ class DriveMode:
     frozen_angle: NDArray
     drifts: tuple[Drift, ...] = ()
 
+    def packed(self) -> tuple[NDArray, NDArray]:
+        """(mode (n_drives, 4), drifts (n, 5)) as the compiled equations take them."""
+        mode = np.ascontiguousarray(np.column_stack([
+            self.powered.astype(float), self.brake_engaged.astype(float),
+            self.jammed.astype(float), self.frozen_angle.astype(float)]))
+        drifts = np.array([[d.drive, DRIFT_CODES[d.parameter], d.start, d.factor, d.duration]
+                           for d in self.drifts], dtype=float).reshape(-1, 5)
+        return mode, drifts
+
 
 @dataclass(frozen=True)
 class StateLayout:
-    """Where each part's states sit in the state vector."""
+    """Where each part's states sit in the state vector.
 
-    n_modes: int
-    n_bearers: int
-    n_controller: int
+    ``rail_q[r]``, ``rail_v[r]``: slices of rail r's modal coordinates and rates;
+    ``unit_state`` (n_drives, 8): each drive unit's state indices (current, motor
+    angle, motor speed, cam angle, cam speed, then the cascade's three integrators; -1
+    where the unit has none); ``controller``: the slice of a controller's own states
+    (one outside the compiled equations)."""
+
+    rail_q: tuple[slice, ...]
+    rail_v: tuple[slice, ...]
+    unit_state: NDArray
+    controller: slice
+    size: int
+    state_names: tuple[str, ...]
 
     @property
     def n_drives(self) -> int:
-        return 2 * self.n_bearers
+        return int(self.unit_state.shape[0])
+
+    @property
+    def n_controller(self) -> int:
+        return self.controller.stop - self.controller.start
 
     def modal(self, rail: int) -> slice:
-        """Modal coordinates q of rail 0 (A) or 1 (B)."""
-        start = 2 * rail * self.n_modes
-        return slice(start, start + self.n_modes)
+        return self.rail_q[rail]
 
     def modal_rate(self, rail: int) -> slice:
-        """Modal velocities q' of rail 0 (A) or 1 (B)."""
-        start = (2 * rail + 1) * self.n_modes
-        return slice(start, start + self.n_modes)
+        return self.rail_v[rail]
 
-    @property
-    def drives(self) -> slice:
-        start = 4 * self.n_modes
-        return slice(start, start + 5 * self.n_drives)
+    def drive_state(self, drive: int, state: int) -> int:
+        """The index of drive state ``state`` (:data:`switchtwin.parts.drive.DRIVE_STATES`)."""
+        return int(self.unit_state[drive, state])
 
-    @property
-    def controller(self) -> slice:
-        start = self.drives.stop
-        return slice(start, start + self.n_controller)
-
-    @property
-    def size(self) -> int:
-        return self.controller.stop
-
-    def names(self, drive_names: tuple[str, ...]) -> list[str]:
-        """A name for every state, in order."""
-        names = []
-        for rail in RAILS:
-            names += [f"rail{rail}.q{k}" for k in range(self.n_modes)]
-            names += [f"rail{rail}.q{k}_rate" for k in range(self.n_modes)]
-        for drive in drive_names:
-            names += [f"{drive}.{state}" for state in DRIVE_STATES]
-        names += [f"controller.{k}" for k in range(self.n_controller)]
-        return names
+    def names(self, drive_names: tuple[str, ...] | None = None) -> list[str]:
+        return list(self.state_names)
 
 
 @dataclass(frozen=True)
 class Interaction:
-    """Kinematics and forces at the bearers; arrays may carry leading time axes.
+    """Kinematics and forces at the bearers; arrays may carry a leading time axis.
 
-    Shapes: per drive (..., n_drives); per rail and bearer (..., 2, n_bearers).
-    Forces in N, torques in N m, lengths in m.
+    Shapes: per drive (..., n_drives); per rail and bearer (..., n_rails, n_bearers)
+    (NaN where a bearer is not on a rail); per bearer (..., n_bearers) (NaN without a
+    hopper).  Forces in N, torques in N m, lengths in m.
     """
 
     node_lateral: NDArray
@@ -204,48 +197,91 @@ class Interaction:
     node_force_vertical: NDArray
 
 
-class SwitchSystem:
-    """The mechanical switch with a plugged-in controller.
+def _cascade_of(controller: object) -> CascadedPI | None:
+    return controller if isinstance(controller, CascadedPI) else None
 
-    Drive ``d`` belongs to bearer ``d // 2`` and acts on rail ``d % 2``
-    (M1 on rail A, M2 on rail B).
-    """
+
+class SwitchSystem:
+    """The switch with a plugged-in controller (see the module docstring)."""
 
     def __init__(self, design: Design, controller: Controller,
-                 rail_basis: str | None = None) -> None:
+                 rail_basis: str | None = None, assembly: Assembly | None = None) -> None:
         self.design = design
         self.controller = controller
-        fe_rail = design.rail.build()
-        self.fe_rail = fe_rail
-        damping = fe_rail.rayleigh_damping(design.rail.damping.ratio_first_lateral,
-                                           design.rail.damping.ratio_first_vertical)
-        self.bearer_nodes = [fe_rail.node_at(b.position) for b in design.bearers]
-        basis = rail_basis or design.model.rail_basis
-        if basis == "full":
-            self.rail = ModalRail.full(fe_rail, self.bearer_nodes, damping)
-        else:
-            self.rail = ModalRail.reduced(fe_rail, self.bearer_nodes, damping,
-                                          design.model.low_modes)
-        self.rail_basis = basis
-        n_bearers = len(design.bearers)
-        self.layout = StateLayout(self.rail.n_modes, n_bearers, controller.n_states)
-        self.drive_names = design.drive_names
-        self.drives = DriveArrays.stack([design.drive] * self.layout.n_drives)
-        self.cam_radius = np.repeat([b.cam_radius for b in design.bearers], 2)
-        self.cam_clearance = design.cam_clearance
-        self.drive_bearer = np.repeat(np.arange(n_bearers), 2)
-        self.drive_rail = np.tile([0, 1], n_bearers)
-        self._stiffness = self.rail.omega**2
-        self._damping = 2.0 * self.rail.damping_ratio * self.rail.omega
+        cascade = _cascade_of(controller)
+        if assembly is None:
+            command = None if cascade is None else (
+                np.array(cascade.command.steps, dtype=float).reshape(-1, 2),
+                cascade.command.duration, cascade.command.initial)
+            assembly = Assembly(design, None if cascade is None else cascade.gains, command,
+                                rail_basis, 0 if cascade is not None else controller.n_states)
+        self.assembly = assembly
+        self.packed = assembly.packed
+        self.work = eq.work_for(self.packed)
+        self.rail_basis = assembly.rail_basis
+        self.drive_names = assembly.drive_names
+        self.rail_names = tuple(body.name for body in assembly.bodies)
+        self.bearer_names = tuple(b.name for b in design.bearers)
+        self.layout = StateLayout(tuple(assembly.rail_q), tuple(assembly.rail_v),
+                                  assembly.unit_state, assembly.controller,
+                                  assembly.n_states, tuple(assembly.state_names()))
+        self.compiled_controller = cascade is not None
+        n = self.layout.n_drives
+        self._inputs = np.full((n, eq.N_INPUTS), np.nan)
+        self._inputs[:, eq.IN_SPEED_ADD] = 0.0
+        self._node_index = self._labels()
 
-    # -- layout helpers -------------------------------------------------------------
+    # -- labels ---------------------------------------------------------------------------
+    def _labels(self) -> dict:
+        """Index maps from the assembly's ports and connectors to the result's labels."""
+        assembly = self.assembly
+        rails, bearers = self.rail_names, self.bearer_names
+        port = np.full((len(rails), len(bearers)), -1, dtype=np.int64)
+        for p, item in enumerate(assembly.ports):
+            port[item.rail, bearers.index(item.bearer)] = p
+        pin = np.full(len(self.drive_names), -1, dtype=np.int64)
+        deck = np.full((len(rails), len(bearers)), -1, dtype=np.int64)
+        hopper = np.full(len(bearers), -1, dtype=np.int64)
+        for c, con in enumerate(assembly.connectors):
+            if con.drive >= 0:
+                pin[con.drive] = c
+            elif con.kind == "deck":
+                item = assembly.ports[con.ports[0]]
+                deck[item.rail, bearers.index(item.bearer)] = c
+            elif con.kind == "hopper" and hopper[bearers.index(
+                    assembly.ports[con.ports[0]].bearer)] < 0:
+                hopper[bearers.index(assembly.ports[con.ports[0]].bearer)] = c
+        return {"port": port, "pin": pin, "deck": deck, "hopper": hopper}
+
     @property
     def n_states(self) -> int:
         return self.layout.size
 
+    @property
+    def fe_rail(self):
+        """The first rail's FE model."""
+        return self.assembly.bodies[0].fe_rail
+
+    @property
+    def rail(self):
+        """The first rail's modal basis."""
+        return self.assembly.bodies[0].modal
+
+    @property
+    def bearer_nodes(self) -> list[int]:
+        """FE node of each bearer on the first rail."""
+        body = self.assembly.bodies[0]
+        return [body.port_nodes[body.port_bearers.index(b)] for b in self.bearer_names
+                if b in body.port_bearers]
+
     def drive_states(self, x: NDArray) -> NDArray:
         """Drive states reshaped to (..., n_drives, 5)."""
-        return x[..., self.layout.drives].reshape(*x.shape[:-1], self.layout.n_drives, 5)
+        return x[..., self.layout.unit_state[:, :5]]
+
+    def initial_mode(self) -> DriveMode:
+        n = self.layout.n_drives
+        return DriveMode(np.ones(n, dtype=bool), np.zeros(n, dtype=bool),
+                         np.zeros(n, dtype=bool), np.full(n, np.nan))
 
     def sensors(self, x: NDArray, mode: DriveMode | None = None) -> Sensors:
         """Sensor readings.  An unpowered drive's current reads exactly 0 (open circuit);
@@ -258,129 +294,182 @@ class SwitchSystem:
         return Sensors(current, states[..., MOTOR_ANGLE], states[..., MOTOR_SPEED], cam_angle,
                        states[..., CAM_SPEED], None if mode is None else mode.powered)
 
-    def drive_parameters(self, t: float, mode: DriveMode) -> DriveArrays:
-        """Drive parameters at time ``t``, with any drifts applied."""
-        if not mode.drifts:
-            return self.drives
-        changed = {"resistance": self.drives.resistance.copy(),
-                   "torque_constant": self.drives.torque_constant.copy()}
-        for drift in mode.drifts:
-            changed[drift.parameter][drift.drive] *= drift.multiplier(t)
-        return replace(self.drives, **changed)
-
-    def initial_mode(self) -> DriveMode:
-        n = self.layout.n_drives
-        return DriveMode(np.ones(n, dtype=bool), np.zeros(n, dtype=bool),
-                         np.zeros(n, dtype=bool), np.full(n, np.nan))
-
-    # -- physics --------------------------------------------------------------------
-    def interaction(self, x: NDArray) -> Interaction:
-        """All bearer kinematics and forces for state(s) ``x``."""
-        lay, rail = self.layout, self.rail
-        q = np.stack([x[..., lay.modal(r)] for r in (0, 1)], axis=-2)        # (..., 2, n)
-        q_rate = np.stack([x[..., lay.modal_rate(r)] for r in (0, 1)], axis=-2)
-        lateral = q @ rail.lateral_shapes.T                                   # (..., 2, nb)
-        vertical = q @ rail.vertical_shapes.T
-        lateral_rate = q_rate @ rail.lateral_shapes.T
-        vertical_rate = q_rate @ rail.vertical_shapes.T
-
-        states = self.drive_states(x)
-        theta, omega = states[..., CAM_ANGLE], states[..., CAM_SPEED]
-        pin_y, pin_z = cam.pin_position(theta, self.cam_radius, self.cam_clearance)
-        jac_y, jac_z = cam.pin_jacobian(theta, self.cam_radius)
-        node_y = lateral[..., self.drive_rail, self.drive_bearer]             # (..., nd)
-        node_z = vertical[..., self.drive_rail, self.drive_bearer]
-        node_vy = lateral_rate[..., self.drive_rail, self.drive_bearer]
-        node_vz = vertical_rate[..., self.drive_rail, self.drive_bearer]
-        pin_fy, pin_fz = self.design.contact.force(pin_y - node_y, pin_z - node_z,
-                                                   jac_y * omega - node_vy,
-                                                   jac_z * omega - node_vz)
-        load_torque = cam.load_torque(pin_fy, pin_fz, theta, self.cam_radius)
-
-        deck = self.design.deck.force(vertical, vertical_rate)                # (..., 2, nb)
-        hopper_y = self.design.hopper.force_on_a(lateral[..., 1, :] - lateral[..., 0, :],
-                                                 lateral_rate[..., 1, :] - lateral_rate[..., 0, :])
-        hopper_z = self.design.hopper.force_on_a(vertical[..., 1, :] - vertical[..., 0, :],
-                                                 vertical_rate[..., 1, :]
-                                                 - vertical_rate[..., 0, :])
-        sign = np.array([1.0, -1.0])[:, None]
-        force_y = sign * hopper_y[..., None, :]
-        force_z = deck + sign * hopper_z[..., None, :]
-        pins_y = pin_fy.reshape(*pin_fy.shape[:-1], lay.n_bearers, 2)
-        pins_z = pin_fz.reshape(*pin_fz.shape[:-1], lay.n_bearers, 2)
-        force_y = force_y + np.swapaxes(pins_y, -1, -2)
-        force_z = force_z + np.swapaxes(pins_z, -1, -2)
-        return Interaction(lateral, vertical, lateral_rate, vertical_rate, pin_y, pin_z,
-                           pin_fy, pin_fz, deck, hopper_y, hopper_z, load_torque,
-                           force_y, force_z)
-
-    def applied_voltage(self, t: float, x: NDArray, mode: DriveMode) -> NDArray:
-        """The controller's voltage, limited to the supply; 0 on unpowered drives [V]."""
-        sensors = self.sensors(x, mode)
-        demand = self.controller.voltage(t, x[..., self.layout.controller], sensors)
-        limit = self.drives.supply_voltage
-        return np.where(mode.powered, np.clip(demand, -limit, limit), 0.0)
-
-    def applied_voltages(self, times: NDArray, x: NDArray, mode: DriveMode) -> NDArray:
-        """:meth:`applied_voltage` at each of ``times`` (n,) for states ``x`` (n, N) [V]:
-        one vectorised call where the controller allows it."""
-        if getattr(self.controller, "time_vectorised", False):
-            return self.applied_voltage(np.asarray(times, dtype=float)[:, None], x, mode)
-        return np.array([self.applied_voltage(float(t), row, mode) for t, row in zip(
-            times, x, strict=True)]).reshape(len(times), self.layout.n_drives)
+    # -- the equations ---------------------------------------------------------------------
+    def inputs(self, t: float, x: NDArray | None = None, mode: DriveMode | None = None
+               ) -> NDArray:
+        """The compiled units' inputs at ``t`` (:data:`switchtwin.equations.IN_VOLTAGE`
+        ...): a controller outside gives the voltages, an opened cascade its injection."""
+        inputs = self._inputs.copy()
+        controller = self.controller
+        if self.compiled_controller:
+            if controller.opened is not None:
+                injected = (controller.injection(t) if callable(controller.injection)
+                            else controller.injection)
+                column = eq.IN_SPEED_ADD if controller.additive else eq.IN_SPEED_SET
+                inputs[controller.opened, column] = injected
+        else:
+            sensors = self.sensors(x, mode)
+            inputs[:, eq.IN_VOLTAGE] = controller.voltage(t, x[self.layout.controller],
+                                                          sensors)
+        return inputs
 
     def rhs(self, t: float, x: NDArray, mode: DriveMode) -> NDArray:
-        """dx/dt of the whole switch; ``x`` may carry leading batch axes."""
-        lay, rail = self.layout, self.rail
-        contact = self.interaction(x)
-        derivative = np.empty_like(x)
-        for r in (0, 1):
-            q, q_rate = x[..., lay.modal(r)], x[..., lay.modal_rate(r)]
-            modal_force = (contact.node_force_lateral[..., r, :] @ rail.lateral_shapes
-                           + contact.node_force_vertical[..., r, :] @ rail.vertical_shapes
-                           + rail.gravity_load)
-            derivative[..., lay.modal(r)] = q_rate
-            derivative[..., lay.modal_rate(r)] = (modal_force - self._stiffness * q
-                                                  - self._damping * q_rate)
-        voltage = self.applied_voltage(t, x, mode)
-        states = self.drive_states(x)
-        drive_rates = drive_derivatives(states, voltage, contact.load_torque, mode.powered,
-                                        mode.brake_engaged, self.drive_parameters(t, mode))
-        if mode.jammed.any():                      # a jammed cam is locked where it is
-            drive_rates[..., mode.jammed, CAM_ANGLE] = 0.0
-            drive_rates[..., mode.jammed, CAM_SPEED] = 0.0
-        derivative[..., lay.drives] = drive_rates.reshape(*x.shape[:-1], -1)
-        if lay.n_controller:
-            derivative[..., lay.controller] = self.controller.derivative(
-                t, x[..., lay.controller], self.sensors(x, mode), voltage)
-        return derivative
+        """dx/dt of the whole switch (the compiled equations); ``x`` may be (n, N)."""
+        if x.ndim > 1:
+            return np.array([self.rhs(t, row, mode) for row in x])
+        x = np.ascontiguousarray(x, dtype=float)
+        packed, drifts = mode.packed()
+        out = np.zeros_like(x)
+        inputs = self.inputs(t, x, mode)
+        eq.rhs(float(t), x, out, self.packed, packed, drifts, inputs, self.work, False)
+        if not self.compiled_controller and self.layout.n_controller:
+            applied = np.where(mode.powered, np.clip(inputs[:, eq.IN_VOLTAGE],
+                                                     -self.design.drive.supply_voltage,
+                                                     self.design.drive.supply_voltage), 0.0)
+            out[self.layout.controller] = self.controller.derivative(
+                t, x[self.layout.controller], self.sensors(x, mode), applied)
+        return out
 
     def jacobian(self, t: float, x: NDArray, mode: DriveMode) -> NDArray:
-        """d(rhs)/dx by forward differences, all columns in one batched evaluation."""
+        """d(rhs)/dx: assembled from the parts' analytic local Jacobians where the
+        controller is compiled; else by forward differences."""
+        x = np.ascontiguousarray(x, dtype=float)
+        if self.compiled_controller:
+            packed, drifts = mode.packed()
+            jac = np.zeros((x.size, x.size))
+            eq.full_jacobian(float(t), x, jac, self.packed, packed, drifts,
+                             self.inputs(t, x, mode), self.work)
+            return jac
         step = 1.5e-8 * np.maximum(np.abs(x), self.absolute_tolerance(1e3))
-        batch = np.repeat(x[None, :], x.size + 1, axis=0)
-        batch[np.arange(1, x.size + 1), np.arange(x.size)] += step
-        values = self.rhs(t, batch, mode)
-        return ((values[1:] - values[0]) / step[:, None]).T
+        base = self.rhs(t, x, mode)
+        columns = []
+        for k in range(x.size):
+            trial = x.copy()
+            trial[k] += step[k]
+            columns.append((self.rhs(t, trial, mode) - base) / step[k])
+        return np.array(columns).T
+
+    def position_outputs(self, t: float, x: NDArray, mode: DriveMode) -> NDArray:
+        """Each drive's position-loop output omega_ref [rad/s] (before any cut or
+        injection), by the compiled cascade: what a loop-transfer measurement reads."""
+        out = np.empty(self.layout.n_drives)
+        eq.position_outputs(float(t), np.ascontiguousarray(x, dtype=float), self.packed,
+                            mode.packed()[0], self._inputs, out)
+        return out
 
     def absolute_tolerance(self, scale: float = 1.0) -> NDArray:
         """Per-state absolute tolerances, times ``scale``: 10 nm and 1 um/s at the
         bearer nodes (through the modal shapes), 1 uA, 1 urad at the cam (n urad at
         the motor), 1e-4 rad/s, 1e-6 on controller states."""
-        lay = self.layout
-        atol = np.empty(lay.size)
-        shape_size = np.maximum(np.abs(np.vstack([self.rail.lateral_shapes,
-                                                  self.rail.vertical_shapes])).max(axis=0),
-                                1e-12)
-        for r in (0, 1):
-            atol[lay.modal(r)] = 1e-8 / shape_size
-            atol[lay.modal_rate(r)] = 1e-6 / shape_size
-        drive_tolerance = np.array([1e-6, 1e-6 * self.drives.gear_ratio[0], 1e-4, 1e-6, 1e-4])
-        atol[lay.drives] = np.tile(drive_tolerance, lay.n_drives)
-        atol[lay.controller] = 1e-6
+        lay, sw = self.layout, self.packed
+        atol = np.full(lay.size, 1e-6)
+        for r, (q, v) in enumerate(zip(lay.rail_q, lay.rail_v, strict=True)):
+            first, count = sw.rail_modes[r, :2]
+            dofs = slice(sw.rail_dofs[r, 0], sw.rail_dofs[r, 0] + sw.rail_dofs[r, 1])
+            size = np.maximum(np.abs(sw.shape[dofs, :count]).max(axis=0), 1e-12)
+            atol[q] = 1e-8 / size
+            atol[v] = 1e-6 / size
+        for d in range(lay.n_drives):
+            ratio = self.assembly.units[d].parameters.gear_ratio
+            atol[lay.unit_state[d, :5]] = (1e-6, 1e-6 * ratio, 1e-4, 1e-6, 1e-4)
         return atol * scale
 
-    # -- equilibrium ----------------------------------------------------------------
+    # -- outputs ---------------------------------------------------------------------------
+    def interaction(self, x: NDArray) -> Interaction:
+        """All bearer kinematics and forces for state(s) ``x``."""
+        states = np.ascontiguousarray(np.atleast_2d(x), dtype=float)
+        n = states.shape[0]
+        mode = self.initial_mode()
+        outputs = self.outputs(np.zeros(n), states, np.zeros(n, dtype=np.int64), [mode])
+        if np.ndim(x) == 1:
+            return Interaction(*(value[0] for value in vars(outputs["interaction"]).values()))
+        return outputs["interaction"]
+
+    def outputs(self, times: NDArray, states: NDArray, segment: NDArray,
+                modes: list[DriveMode], inputs: list[NDArray] | None = None) -> dict:
+        """Everything a run's samples show, compiled: {"interaction": Interaction,
+        "voltage", "friction_torque", "gearhead_torque", "load_torque": (n, n_drives)}.
+        ``segment`` gives each sample's index into ``modes`` (and ``inputs``)."""
+        sw = self.packed
+        n, n_units = states.shape[0], self.layout.n_drives
+        packed = np.array([m.packed()[0] for m in modes]).reshape(len(modes), n_units, 4)
+        drifts = np.array([[k, *row] for k, m in enumerate(modes) for row in m.packed()[1]],
+                          dtype=float).reshape(-1, 6)
+        if inputs is None:
+            inputs = [self._inputs] * len(modes)
+        inputs = np.array(inputs, dtype=float).reshape(len(modes), n_units, eq.N_INPUTS)
+        n_dofs, n_con = sw.dof_rail.size, sw.con_kind.size
+        port_u, port_v = np.empty((n, n_dofs)), np.empty((n, n_dofs))
+        con_out = np.empty((n, n_con, 5))
+        torque, voltage = np.empty((n, n_units)), np.empty((n, n_units))
+        friction, gearhead = np.empty((n, n_units)), np.empty((n, n_units))
+        eq.sample_outputs(np.ascontiguousarray(times, dtype=float),
+                          np.ascontiguousarray(states, dtype=float),
+                          np.ascontiguousarray(segment, dtype=np.int64), packed, drifts,
+                          inputs, sw, self.work, port_u, port_v, con_out, torque, voltage,
+                          friction, gearhead)
+        index = self._node_index
+
+        def per_node(values: NDArray, selector: NDArray) -> NDArray:
+            out = np.full((n, *selector.shape), np.nan)
+            valid = selector >= 0
+            out[:, valid] = values[:, selector[valid]]
+            return out
+
+        port = index["port"]
+        lateral, vertical = per_node(port_u, 2 * port), per_node(port_u, 2 * port + 1)
+        lateral_rate = per_node(port_v, 2 * port)
+        vertical_rate = per_node(port_v, 2 * port + 1)
+        pin = index["pin"]
+        pin_force_y = np.where(pin >= 0, con_out[:, pin, 0], 0.0)
+        pin_force_z = np.where(pin >= 0, con_out[:, pin, 1], 0.0)
+        pin_y, pin_z = self._pin_positions(states)
+        deck = np.where(index["deck"] >= 0, con_out[:, index["deck"], 1], 0.0)
+        deck = np.where(port >= 0, deck, np.nan)
+        hopper = index["hopper"]
+        hopper_y = np.where(hopper >= 0, con_out[:, hopper, 0], np.nan)
+        hopper_z = np.where(hopper >= 0, con_out[:, hopper, 1], np.nan)
+        node_fy = np.zeros((n, len(self.rail_names), len(self.bearer_names)))
+        node_fz = np.zeros_like(node_fy)
+        forces = np.zeros((n, n_dofs))
+        for c, con in enumerate(self.assembly.connectors):
+            for slot, p in enumerate(con.ports):
+                forces[:, 2 * p] += con_out[:, c, 2 * slot]
+                forces[:, 2 * p + 1] += con_out[:, c, 2 * slot + 1]
+        node_fy, node_fz = per_node(forces, 2 * port), per_node(forces, 2 * port + 1)
+        interaction = Interaction(lateral, vertical, lateral_rate, vertical_rate, pin_y, pin_z,
+                                  pin_force_y, pin_force_z, deck, hopper_y, hopper_z, torque,
+                                  node_fy, node_fz)
+        return {"interaction": interaction, "voltage": voltage, "friction_torque": friction,
+                "gearhead_torque": gearhead, "load_torque": torque}
+
+    def _pin_positions(self, states: NDArray) -> tuple[NDArray, NDArray]:
+        theta = states[:, self.layout.unit_state[:, CAM_ANGLE]]
+        units = self.assembly.units
+        ay = np.array([u.cam_lateral_radius for u in units])
+        az = np.array([u.cam_vertical_radius for u in units])
+        clearance = np.array([u.cam_clearance for u in units])
+        values = np.vectorize(_crank, otypes=[float] * 6)(theta, ay, az, clearance)
+        return values[0], values[1]
+
+    def applied_voltages(self, times: NDArray, x: NDArray, mode: DriveMode) -> NDArray:
+        """The applied voltage at each of ``times`` (n,) for states ``x`` (n, N) [V]."""
+        n = len(times)
+        if self.compiled_controller and self.controller.opened is None:
+            return self.outputs(times, x, np.zeros(n, dtype=np.int64), [mode])["voltage"]
+        return np.array([self.outputs(np.array([t]), row[None, :], np.zeros(1, dtype=np.int64),
+                                      [mode], [self.inputs(float(t), row, mode)])["voltage"][0]
+                         for t, row in zip(times, x, strict=True)]).reshape(
+                             n, self.layout.n_drives)
+
+    def gearhead_torque(self, x: NDArray) -> NDArray:
+        """T_go [N m] per drive for states x (n, N)."""
+        states = np.atleast_2d(x)
+        n = states.shape[0]
+        return self.outputs(np.zeros(n), states, np.zeros(n, dtype=np.int64),
+                            [self.initial_mode()])["gearhead_torque"]
+
+    # -- equilibrium --------------------------------------------------------------------------
     def equilibrium(self, cam_angles: NDArray | float = 0.0,
                     mode: DriveMode | None = None,
                     step: float = np.deg2rad(2.0)) -> NDArray:
@@ -404,15 +493,24 @@ class SwitchSystem:
         ports = None
         for fraction in np.linspace(0.0, 1.0, n_steps + 1)[1 if n_steps > 1 else 0:]:
             x, ports = self._static_solve(fraction * targets, ports)
-        states = self.drive_states(x).copy()
-        load = self.interaction(x).load_torque
-        states[:, MOTOR_ANGLE] = self.drives.gear_ratio * (
-            states[:, CAM_ANGLE] + load / self.drives.gearhead_stiffness)
-        states[:, CURRENT] = np.where(mode.powered, load / (self.drives.gear_ratio
-                                                           * self.drives.torque_constant), 0.0)
-        x[lay.drives] = states.ravel()
-        holding_voltage = np.where(mode.powered, self.drives.resistance * states[:, CURRENT], 0.0)
-        x[lay.controller] = self.controller.initial_state(self.sensors(x, mode), holding_voltage)
+        eq.forces(x, self.packed, self.work)
+        load = self.work.torque.copy()
+        for d, unit in enumerate(self.assembly.units):
+            p = unit.parameters
+            s = lay.unit_state[d]
+            x[s[MOTOR_ANGLE]] = p.gear_ratio * (x[s[CAM_ANGLE]] + load[d] / p.gearhead_stiffness)
+            x[s[CURRENT]] = (load[d] / (p.gear_ratio * p.torque_constant) if mode.powered[d]
+                             else 0.0)
+        currents = x[lay.unit_state[:, CURRENT]]
+        resistance = np.array([u.parameters.resistance for u in self.assembly.units])
+        holding_voltage = np.where(mode.powered, resistance * currents, 0.0)
+        initial = self.controller.initial_state(self.sensors(x, mode), holding_voltage)
+        if self.compiled_controller:
+            # The cascade's states are (position, speed, current) integrators per loop.
+            n = lay.n_drives
+            x[lay.unit_state[:, 5:].T.ravel()] = np.asarray(initial).reshape(3, n).ravel()
+        else:
+            x[lay.controller] = initial
         if rest:
             self.__dict__["_rest_state"] = x.copy()
         return x
@@ -420,54 +518,56 @@ class SwitchSystem:
     def _static_solve(self, cam_angles: NDArray, start_ports: NDArray | None
                       ) -> tuple[NDArray, NDArray]:
         """Rails in static equilibrium with the pins at ``cam_angles``; returns (x, ports)."""
-        lay, rail = self.layout, self.rail
+        lay, sw = self.layout, self.packed
         x = np.zeros(lay.size)
-        states = np.zeros((lay.n_drives, 5))
-        states[:, CAM_ANGLE] = cam_angles
-        x[lay.drives] = states.ravel()
-        n_b = lay.n_bearers
-        inverse = 1.0 / self._stiffness
-        flex_y, flex_z = rail.port_flexibility()
-        gravity_q = inverse * rail.gravity_load
-        gravity_y = rail.lateral_shapes @ gravity_q
-        gravity_z = rail.vertical_shapes @ gravity_q
-
-        def modal(ports: NDArray) -> NDArray:
-            """Static modal coordinates (2, n) whose port displacements are ``ports``.
-
-            The port forces that hold the ports there, F = flex^-1 (u - u_gravity),
-            give q = Omega^-2 (Phi_p^T F + Phi^T F_gravity).
-            """
-            lateral = ports[:2 * n_b].reshape(2, n_b)
-            vertical = ports[2 * n_b:].reshape(2, n_b)
-            forces_y = np.linalg.solve(flex_y, (lateral - gravity_y).T).T
-            forces_z = np.linalg.solve(flex_z, (vertical - gravity_z).T).T
-            return inverse * (forces_y @ rail.lateral_shapes + forces_z @ rail.vertical_shapes
-                              + rail.gravity_load)
+        x[lay.unit_state[:, CAM_ANGLE]] = cam_angles
+        blocks = []
+        for r in range(len(self.rail_names)):
+            first, count = sw.rail_modes[r, :2]
+            dofs = np.arange(sw.rail_dofs[r, 0], sw.rail_dofs[r, 0] + sw.rail_dofs[r, 1])
+            phi = sw.shape[dofs, :count]
+            inverse = 1.0 / sw.omega2[first:first + count]
+            flexibility = (phi * inverse) @ phi.T
+            gravity_u = phi @ (inverse * sw.gravity[first:first + count])
+            blocks.append((r, dofs, phi, inverse, np.linalg.inv(flexibility), flexibility,
+                           gravity_u, first, count))
+        gravity_u = np.zeros(sw.dof_rail.size)
+        for r, dofs, _, _, _, _, g_u, _, _ in blocks:
+            gravity_u[dofs] = g_u
 
         def with_ports(ports: NDArray) -> NDArray:
+            """The state whose rails hold the port displacements ``ports`` statically:
+            F = flex^-1 (u - u_gravity), q = Omega^-2 (Phi_p^T F + Phi^T F_gravity)."""
             trial = x.copy()
-            q = modal(ports)
-            for r in (0, 1):
-                trial[lay.modal(r)] = q[r]
+            for r, dofs, phi, inverse, flex_inverse, _, g_u, first, count in blocks:
+                force = flex_inverse @ (ports[dofs] - g_u)
+                trial[lay.rail_q[r]] = inverse * (phi.T @ force + sw.gravity[first:first + count])
             return trial
 
         def residual(ports: NDArray) -> NDArray:
             """u - u_gravity - flex F_contact(u) [mm]: zero at equilibrium."""
-            contact = self.interaction(with_ports(ports))
-            lateral = ports[:2 * n_b].reshape(2, n_b)
-            vertical = ports[2 * n_b:].reshape(2, n_b)
-            return 1e3 * np.concatenate([
-                (lateral - gravity_y - contact.node_force_lateral @ flex_y.T).ravel(),
-                (vertical - gravity_z - contact.node_force_vertical @ flex_z.T).ravel()])
+            eq.forces(with_ports(ports), sw, self.work)
+            out = np.empty_like(ports)
+            for _, dofs, _, _, _, flexibility, g_u, _, _ in blocks:
+                out[dofs] = ports[dofs] - g_u - flexibility @ self.work.port_f[dofs]
+            return 1e3 * out
 
-        pins = self.interaction(x)
-        pin_y = pins.pin_lateral.reshape(n_b, 2).T
-        pin_z = pins.pin_vertical.reshape(n_b, 2).T
+        pins = np.zeros(sw.dof_rail.size)
+        for c, con in enumerate(self.assembly.connectors):
+            if con.drive >= 0:
+                unit = self.assembly.units[con.drive]
+                py, pz = _crank(cam_angles[con.drive], unit.cam_lateral_radius,
+                                unit.cam_vertical_radius, unit.cam_clearance)[:2]
+                pins[2 * con.ports[0]], pins[2 * con.ports[0] + 1] = py, pz
+        lifted = pins.copy()
+        lifted[1::2] = np.maximum(lifted[1::2], 0.0)
         starts = [] if start_ports is None else [start_ports]
-        starts += [np.concatenate([np.tile(gravity_y, 2), np.tile(gravity_z, 2)]),
-                  np.concatenate([pin_y.ravel(), pin_z.ravel()]),
-                  np.concatenate([pin_y.ravel(), np.maximum(pin_z, 0.0).ravel()])]
+        starts += [gravity_u, pins, lifted]
+        # Accepted: 1 nm (a hundredth of the fast path's absolute tolerance on the nodes;
+        # with eight bearers on stiff decks the root finder stalls near 0.7 nm), or the
+        # round-off of the largest port displacement (the residual is a difference of
+        # tens of mm).
+        tolerance = 1e-6 + 1e-8 * 1e3 * max(np.abs(start).max() for start in starts)
         best = None
         for start in starts:
             for method in ("hybr", "lm"):
@@ -475,35 +575,33 @@ class SwitchSystem:
                 error = np.abs(residual(solution.x)).max()
                 if best is None or error < best[0]:
                     best = (error, solution.x)
-                if error < 1e-7:
+                if error < tolerance:
                     break
-            if best[0] < 1e-7:
+            if best[0] < tolerance:
                 break
-        if best[0] >= 1e-7:
+        if best[0] >= tolerance:
             raise SwitchtwinError(f"no static equilibrium found with the cams at "
                                   f"{np.rad2deg(cam_angles)} deg (residual {best[0]:.2e} mm)")
         return with_ports(best[1]), best[1]
 
     def with_controller(self, controller: Controller) -> SwitchSystem:
-        """The same switch with another controller (parts are shared, not rebuilt)."""
+        """The same switch with another controller (its bodies are shared, not rebuilt)."""
+        cascade = _cascade_of(controller)
+        same_kind = (cascade is not None) == self.compiled_controller and (
+            cascade is not None or controller.n_states == self.layout.n_controller)
         clone = object.__new__(SwitchSystem)
         clone.__dict__.update(self.__dict__)
-        clone.__dict__.pop("_fast_path", None)        # packed for the old controller
-        clone.__dict__.pop("_rest_state", None)       # holds the old controller's states
+        clone.__dict__.pop("_fast_path", None)
+        clone.__dict__.pop("_rest_state", None)
         clone.controller = controller
-        clone.layout = replace(self.layout, n_controller=controller.n_states)
+        if not same_kind or cascade is not None:
+            command = None if cascade is None else (
+                np.array(cascade.command.steps, dtype=float).reshape(-1, 2),
+                cascade.command.duration, cascade.command.initial)
+            assembly = _reassemble(self.assembly, cascade, command,
+                                   0 if cascade is not None else controller.n_states)
+            clone.__init__(self.design, controller, assembly=assembly)
         return clone
-
-    # -- energy ---------------------------------------------------------------------
-    def gearhead_torque(self, x: NDArray) -> NDArray:
-        """T_go [N m] per drive for state(s) x."""
-        return gearhead_torque(self.drive_states(x), self.drives)
-
-    def friction_torque(self, x: NDArray, mode: DriveMode) -> NDArray:
-        """Coulomb gearhead friction plus brake [N m] at each motor shaft."""
-        states = self.drive_states(x)
-        return friction_torque(states[..., MOTOR_SPEED], mode.powered, mode.brake_engaged,
-                               self.drives)
 
     def controller_events(self, duration: float) -> list:
         """Sample events of a sampled controller (none for a continuous one)."""
@@ -524,3 +622,25 @@ class SwitchSystem:
 
         times = np.arange(period, duration, period)
         return [ScheduledEvent(float(t), sample(float(t)), "controller sample") for t in times]
+
+
+def _reassemble(assembly: Assembly, cascade: CascadedPI | None, command, n_external: int
+                ) -> Assembly:
+    """``assembly`` with another controller: the bodies are kept (no new eigensolution)."""
+    clone = object.__new__(Assembly)
+    clone.__dict__.update(assembly.__dict__)
+    clone.cascade_gains = None if cascade is None else cascade.gains
+    clone.command = command
+    clone.n_external = n_external
+    clone.unit_size = 8 if cascade is not None else 5
+    clone._layout()
+    clone.mirror = clone._find_mirror()
+    clone.packed = clone._pack()
+    return clone
+
+
+def _crank(theta, lateral, vertical, clearance):
+    from switchtwin.parts.cam import crank
+
+    return crank(float(theta), float(lateral), float(vertical), float(clearance))
+

@@ -9,15 +9,14 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
-from switchtwin.actuation import cam
-from switchtwin.actuation.contact import DeckSupport, PaperLaw, PinInSlot
-from switchtwin.actuation.drive import (
-    DriveArrays,
-    drive_derivatives,
-    free_steady_state,
-    linear_drive_matrices,
-)
 from switchtwin.design import load_design
+from switchtwin.parts import cam
+from switchtwin.parts import drive as drive_part
+from switchtwin.parts.deck import DeckSupport
+from switchtwin.parts.drive import free_steady_state
+from switchtwin.parts.paper_contact import PaperLaw
+from switchtwin.parts.pin_in_slot import PinInSlot
+from tests.numpy_switch import linear_drive_matrices
 
 DESIGN = load_design()
 FRICTIONLESS = dataclasses.replace(DESIGN.drive, gearhead_coulomb_torque=0.0)
@@ -51,13 +50,16 @@ def test_jacobian_matches_finite_differences_and_torque_is_virtual_work() -> Non
 
 
 # -- drive -----------------------------------------------------------------------------
-def drive_rhs(voltage: float, parameters=FRICTIONLESS):
-    arrays = DriveArrays.stack([parameters])
-    powered, brake = np.array([True]), np.array([False])
+def drive_rates(parameters, y, voltage, load_torque=0.0, powered=True, brake=False,
+                jammed=False):
+    """The compiled drive equations (parts/drive.py), its five rates."""
+    return np.array(drive_part.rates(*parameters.packed()[:13], *y, voltage, load_torque,
+                                     powered, brake, jammed)[:5])
 
+
+def drive_rhs(voltage: float, parameters=FRICTIONLESS):
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
-        return drive_derivatives(y.reshape(1, 5), np.array([voltage]), np.zeros(1), powered,
-                                 brake, arrays).ravel()
+        return drive_rates(parameters, y, voltage)
     return rhs
 
 
@@ -109,12 +111,10 @@ def test_time_constants_match_the_rigid_motor_formula() -> None:
 
 
 def test_unpowered_drive_keeps_zero_current() -> None:
-    arrays = DriveArrays.stack([DESIGN.drive])
-    state = np.array([[0.0, 3.0, 150.0, 0.15, 7.5]])
-    derivative = drive_derivatives(state, np.array([110.0]), np.array([5.0]),
-                                   np.array([False]), np.array([False]), arrays)
-    assert derivative[0, 0] == 0.0
-    assert derivative[0, 2] < 0.0                                # friction slows it
+    state = np.array([0.0, 3.0, 150.0, 0.15, 7.5])
+    derivative = drive_rates(DESIGN.drive, state, 110.0, 5.0, powered=False)
+    assert derivative[0] == 0.0
+    assert derivative[2] < 0.0                                   # friction slows it
 
 
 # -- contact laws --------------------------------------------------------------------------

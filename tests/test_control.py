@@ -8,11 +8,11 @@ import control
 import numpy as np
 import pytest
 
-from switchtwin.actuation.drive import linear_drive_matrices
 from switchtwin.control.command import SigmoidCommand, smootherstep
 from switchtwin.control.margins import linearise_loop, loop_response, sweep_response
 from switchtwin.control.tuning import PRESETS, tune_cascade
 from switchtwin.design import load_design
+from tests.numpy_switch import linear_drive_matrices
 
 DESIGN = load_design()
 

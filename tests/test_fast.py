@@ -1,11 +1,13 @@
 """The fast path against the reference: same equations, same answers.
 
 Truths used:
-- the compiled right-hand side against :meth:`SwitchSystem.rhs` (NumPy) to round-off,
-  in every discrete mode (unpowered, brake, jam, frozen sensor, drift);
-- the analytic local Jacobians against forward differences of the same kernels;
-- the structured W (modes, drives, port forces) against the reference's full
-  finite-difference Jacobian, by reconstructing W from the structured solve;
+- the compiled right-hand side (the parts' one definition) against the laws written
+  again in NumPy (tests/numpy_switch.py) to round-off, in every discrete mode
+  (unpowered, brake, jam, frozen sensor, drift), and on the symmetric half;
+- the Jacobian assembled from the parts' analytic local Jacobians against forward
+  differences of the compiled right-hand side;
+- the structured W (modes, drives, port forces) against that Jacobian, through the
+  structured solve, on the whole switch and on its symmetric half;
 - whole runs against the reference solver (Radau, rtol 1e-5, itself converged to
   ~3e-5 deg: benchmarks) at the speed issue's tolerances: 0.01 deg in cam angle,
   0.05 A in current, 5 ms in settling time.  Runs are short (one forward throw,
@@ -20,14 +22,16 @@ import numpy as np
 import pytest
 
 from switchtwin.casestudy import report_scenario
-from switchtwin.control.cascade import SampledCascade
+from switchtwin.control.cascade import KPP_, SampledCascade
 from switchtwin.design import load_design
 from switchtwin.errors import InputError
-from switchtwin.fast import FastPath, FastSettings, NotSupportedError, compile_kernels, kernel
+from switchtwin import equations as eq
+from switchtwin.fast import FastPath, FastSettings, NotSupportedError, compile_kernels, wmethod
 from switchtwin.faults import CamJam, ParameterDrift, PowerLoss, SensorFreeze
 from switchtwin.scenarios import build_controller, load_scenario, run_scenario
 from switchtwin.simulate import SolverSettings, fast_path, simulate
 from switchtwin.system import Drift, SwitchSystem
+from tests.numpy_switch import numpy_rhs
 
 DESIGN = load_design()
 REFERENCE = SolverSettings(path="reference", rtol=1e-5, output_step=1e-3)
@@ -61,7 +65,7 @@ def states(system):
 
 
 def modes(system):
-    """The discrete modes the kernel must reproduce."""
+    """The discrete modes the compiled equations must reproduce."""
     base = system.initial_mode()
     yield base
     powered = base.powered.copy()
@@ -77,86 +81,82 @@ def modes(system):
                                       Drift(1, "torque_constant", 1.2, 0.8, 0.0)))
 
 
-def test_compiled_rhs_equals_the_reference_rhs(system, states) -> None:
+def test_compiled_rhs_equals_the_numpy_check_model(system, states) -> None:
+    """The compiled equations (the parts' one definition) against the laws written again
+    in NumPy (tests/numpy_switch.py), in every discrete mode."""
     _, times, xs = states
-    fast = FastPath(system)
     for mode in modes(system):
         for t, x in zip(times, xs, strict=True):
-            reference = system.rhs(float(t), x, mode)
-            compiled = fast.rhs(float(t), x, mode)
+            truth = numpy_rhs(system, float(t), x, mode)
+            compiled = system.rhs(float(t), x, mode)
             # Round-off of sums of kN forces: relative to the largest rate, and absolute
-            # at rest (where the rates themselves are round-off).
-            scale = np.abs(reference).max()
-            assert np.abs(compiled - reference).max() <= 1e-9 * scale + 1e-8
+            # on the rates that are ~0 (a held rail at rest).
+            assert np.abs(compiled - truth).max() <= 1e-9 * np.abs(truth).max() + 1e-9
 
 
-def test_compiled_interaction_equals_the_reference(system, states) -> None:
-    """The labelling kernel gives every force and kinematic output of the NumPy one."""
-    _, _, xs = states
-    reference = system.interaction(xs)
-    compiled = FastPath(system).interaction(xs)
-    for item in dataclasses.fields(reference):
-        ours, truth = getattr(compiled, item.name), getattr(reference, item.name)
-        assert ours.shape == truth.shape, item.name
-        # Forces to 1e-9 N plus round-off of their size (hopper forces are stiffness x
-        # stretches of ~1e-12 m, differences of two dot products).
-        scale = 1e-9 + 1e-12 * np.abs(truth).max() + (1e-3 if "hopper" in item.name else 0.0)
-        assert np.abs(ours - truth).max() <= scale, item.name
-
-
-def test_analytic_jacobians_match_differences(system, states) -> None:
-    _, times, xs = states
-    fast = FastPath(system)
-    nb, nd = system.layout.n_bearers, system.layout.n_drives
-    for mode in modes(system):
-        packed, drifts = fast.pack_mode(mode)
-        for t, x in zip(times, xs, strict=True):
-            work = np.zeros((12, 16 * nb))
-            analytic = np.zeros((nb, 6, 12)), np.zeros((nd, 8, 9))
-            differences = np.zeros((nb, 6, 12)), np.zeros((nd, 8, 9))
-            kernel.jacobian(float(t), x, fast.shapes, fast.drive, fast.contact, fast.control,
-                            fast.steps, packed, drifts, work, *analytic, np.zeros((4, 8)),
-                            np.zeros((2, 4)), False)
-            kernel.jacobian_differences(float(t), x, fast.shapes, fast.drive, fast.contact,
-                                        fast.control, fast.steps, packed, drifts, work,
-                                        *differences)
-            for exact, approximate in zip(analytic, differences, strict=True):
-                # Forward differences are good to ~1e-7 of each row's largest entry.
-                row_scale = np.abs(approximate).max(axis=-1, keepdims=True) + 1e-300
-                assert np.all(np.abs(exact - approximate) <= 1e-5 * row_scale)
-
-
-def test_structured_w_is_the_full_jacobian(system, states) -> None:
-    """(I - mu W)^-1 from the structured solve, inverted, is the reference's Jacobian."""
+def test_the_half_rhs_is_the_whole_rhs_on_a_symmetric_state(system, states) -> None:
     _, times, xs = states
     fast = FastPath(system)
     mode = system.initial_mode()
-    packed, drifts = fast.pack_mode(mode)
-    nb, nd, n = system.layout.n_bearers, system.layout.n_drives, system.n_states
-    nm = system.rail.n_modes
+    for t, x in zip(times, xs, strict=True):
+        x = fast.symmetrise(x)
+        whole, half = fast.rhs(float(t), x, mode), fast.rhs(float(t), x, mode, half=True)
+        assert np.abs(whole - half).max() <= 1e-12 * np.abs(whole).max() + 1e-12
+
+
+def test_analytic_jacobian_matches_differences(system, states) -> None:
+    """The Jacobian assembled from the parts' analytic local Jacobians against central
+    differences of the compiled right-hand side, in every discrete mode."""
+    _, times, xs = states
+    for mode in modes(system):
+        for t, x in zip(times, xs, strict=True):
+            analytic = system.jacobian(float(t), x, mode)
+            step = 1e-6 * np.maximum(np.abs(x), system.absolute_tolerance(1e3))
+            for column in range(x.size):
+                plus, minus = x.copy(), x.copy()
+                plus[column] += step[column]
+                minus[column] -= step[column]
+                difference = (system.rhs(float(t), plus, mode)
+                              - system.rhs(float(t), minus, mode)) / (2 * step[column])
+                # Central differences are good to ~1e-8 of the column's largest entry; a
+                # smoothed contact onset or a saturation inside the step shows as a kink.
+                # A column that is zero analytically (a saturated loop) shows round-off: an
+                # absolute floor of 1e-10 of the largest entry of the matrix.
+                scale = np.abs(difference).max() + np.abs(analytic[:, column]).max()
+                error = np.abs(analytic[:, column] - difference).max()
+                assert error <= 1e-4 * scale + 1e-10 * np.abs(analytic).max(), (
+                    system.layout.state_names[column], error / scale)
+
+
+@pytest.mark.parametrize("half", [False, True], ids=["whole", "half"])
+def test_structured_w_is_the_full_jacobian(system, states, half) -> None:
+    """(I - mu W)^-1 from the structured solve, inverted, is the analytic Jacobian."""
+    _, times, xs = states
+    fast = FastPath(system)
+    mode = system.initial_mode()
+    packed, drifts = mode.packed()
+    n = system.n_states
     mu = 1e-3
     for t, x in zip(times[1:5], xs[1:5], strict=True):
-        bearer_jac, drive_jac = np.zeros((nb, 6, 12)), np.zeros((nd, 8, 9))
-        kernel.jacobian(float(t), x, fast.shapes, fast.drive, fast.contact, fast.control,
-                        fast.steps, packed, drifts, np.zeros((12, 16 * nb)), bearer_jac,
-                        drive_jac, np.zeros((4, 8)), np.zeros((2, 4)), False)
-        factors = (np.zeros(nm), np.zeros((2 * nb, 2 * nb)), np.zeros((nd, 8, 8)),
-                   np.zeros((nd, 8), dtype=np.int64), np.zeros((nd, 8)), np.zeros((nb, 4, 4)),
-                   np.zeros((nb, 4, 4)), np.zeros((1, 4 * nb, 4 * nb)),
-                   np.zeros((1, 4 * nb), dtype=np.int64))
-        kernel.factor(mu, fast.omega2, fast.damping, fast.shapes, bearer_jac, drive_jac,
-                      *factors, False)
-        inverse = np.empty((n, n))
-        for column in range(n):
-            unit, z = np.zeros(n), np.zeros(n)
-            unit[column] = 1.0
-            kernel.solve(mu, unit, z, fast.omega2, fast.shapes, *factors, bearer_jac,
-                         np.zeros((4, 8 * nd)), False)
-            inverse[:, column] = z
-        structured = (np.eye(n) - np.linalg.inv(inverse)) / mu
+        if half:
+            x = fast.symmetrise(x)
+        wmethod_local = eq.local_jacobians
+        wmethod_local(float(t), x, fast.packed, packed, drifts, fast.inputs, fast.work, half)
+        wmethod.factor(mu, fast.packed, fast.work, fast.factors, half)
+        basis = np.eye(n)
+        if half:           # symmetric unit vectors: each representative state and its mirror
+            basis = np.array([fast.symmetrise(column) for column in basis
+                              if column[fast.packed.mirror_dst].max() == 0.0]).T
+        images = np.empty_like(basis)
+        for column in range(basis.shape[1]):
+            z = np.zeros(n)
+            wmethod.solve(mu, np.ascontiguousarray(basis[:, column]), z, fast.packed, fast.work,
+                          fast.factors, half)
+            images[:, column] = z
         full = system.jacobian(float(t), x, mode)
-        # The reference Jacobian is a forward difference (~1e-6 relative).
-        assert np.abs(structured - full).max() <= 1e-4 * np.abs(full).max()
+        # (I - mu W) images = basis  <=>  W images = (images - basis) / mu.
+        residual = full @ images - (images - basis) / mu
+        assert np.abs(residual).max() <= 1e-4 * np.abs(full).max() * np.abs(images).max()
 
 
 def _compare(scenario, dragged: tuple[str, ...] = (), runaway: tuple[str, ...] = (),
@@ -213,23 +213,23 @@ def test_fast_path_matches_the_reference_on_a_throw(method) -> None:
 def _w_method_step(f, jac, f_t, t, y, h, method, wrong_w):
     """One step of a kernel's W-method table in NumPy, as the kernel runs it:
     (I - gamma h W) K_i = f(t + alpha_i h, y + h A K) + C K + gamma_i h f_t."""
-    table, gamma, _ = kernel.W_METHODS[method]
+    table, gamma, _ = wmethod.W_METHODS[method]
     stages = table.shape[0]
-    a = table[:, kernel.T_A:kernel.T_A + stages]
-    c = table[:, kernel.T_A + stages:]
+    a = table[:, wmethod.T_A:wmethod.T_A + stages]
+    c = table[:, wmethod.T_A + stages:]
     w = jac(t, y) * (1.5 if wrong_w else 1.0) + (np.array([[0, 0.3], [-0.3, 0]])
                                                    if wrong_w else 0.0)
     matrix = np.eye(y.size) - gamma * h * w
     ks = np.zeros((stages, y.size))
     for i in range(stages):
         point = y + h * a[i, :i] @ ks[:i]
-        rhs = (f(t + table[i, kernel.T_ALPHA] * h, point) + c[i, :i] @ ks[:i]
-               + table[i, kernel.T_GAMMA] * h * f_t(t, y))
+        rhs = (f(t + table[i, wmethod.T_ALPHA] * h, point) + c[i, :i] @ ks[:i]
+               + table[i, wmethod.T_GAMMA] * h * f_t(t, y))
         ks[i] = np.linalg.solve(matrix, rhs)
-    return y + h * table[:, kernel.T_WEIGHT] @ ks, h * table[:, kernel.T_ERROR] @ ks
+    return y + h * table[:, wmethod.T_WEIGHT] @ ks, h * table[:, wmethod.T_ERROR] @ ks
 
 
-@pytest.mark.parametrize("method", list(kernel.W_METHODS))
+@pytest.mark.parametrize("method", list(wmethod.W_METHODS))
 @pytest.mark.parametrize("wrong_w", [False, True])
 def test_w_method_tables_have_their_order_for_any_w(method, wrong_w) -> None:
     """Each table, run as the kernel runs it, converges at its order on a nonlinear,
@@ -249,7 +249,7 @@ def test_w_method_tables_have_their_order_for_any_w(method, wrong_w) -> None:
 
     y0, end = np.array([2.0, 0.0]), 1.0
     truth = solve_ivp(f, (0, end), y0, method="DOP853", rtol=1e-12, atol=1e-14).y[:, -1]
-    order = kernel.W_METHODS[method][2]
+    order = wmethod.W_METHODS[method][2]
     errors, estimates = [], []
     for count in (40, 80, 160):
         h, y = end / count, y0.copy()
@@ -268,10 +268,10 @@ def test_w_method_tables_have_their_order_for_any_w(method, wrong_w) -> None:
 def test_auto_picks_the_method_by_the_drives_health(system) -> None:
     fast = FastPath(system)
     mode = system.initial_mode()
-    packed, _ = fast.pack_mode(mode)
+    packed, _ = mode.packed()
     auto = FastSettings()
     assert fast.method_for(auto, packed) == "ros34pw2"
-    for column, value in ((kernel.POWERED_, 0.0), (kernel.FROZEN_, 0.3)):
+    for column, value in ((eq.POWERED_, 0.0), (eq.FROZEN_, 0.3)):
         sick = packed.copy()
         sick[3, column] = value
         assert fast.method_for(auto, sick) == "ros2"
@@ -332,7 +332,7 @@ def test_the_packed_fast_path_belongs_to_its_controller(system) -> None:
     assert fast_path(system) is packed
     other = system.with_controller(build_controller(DESIGN, forward(), "C1"))
     assert fast_path(other) is not packed
-    assert fast_path(other).control[kernel.KPP_] == DESIGN.controller("C1").gains.position_kp
+    assert fast_path(other).packed.gain_par[0, KPP_] == DESIGN.controller("C1").gains.position_kp
 
 
 @pytest.mark.parametrize(("changes", "field"), [

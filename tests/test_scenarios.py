@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from switchtwin.actuation.contact import PaperLaw
+from switchtwin.parts.paper_contact import PaperLaw
 from switchtwin.casestudy import report_scenario
 from switchtwin.design import load_design
 from switchtwin.errors import InputError, SwitchtwinError

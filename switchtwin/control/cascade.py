@@ -23,6 +23,7 @@ plant then sees an external motor-speed reference instead.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -63,23 +64,15 @@ class CascadeGains:
             require_nonnegative(f"control.{name}", getattr(self, name))
 
 
-def _pi(error: NDArray, integral: NDArray, kp: float, ki: float, limit: float | NDArray,
-        feedforward: float | NDArray = 0.0) -> tuple[NDArray, NDArray]:
-    """Saturated PI output (plus feedforward) and the back-calculated integrator rate."""
-    raw = feedforward + kp * error + ki * integral
-    output = np.clip(raw, -limit, limit)
-    return output, error + (output - raw) / kp
-
-
 @dataclass(frozen=True)
 class LoopSignals:
-    """Every intermediate signal of the cascade (arrays over drives)."""
+    """The cascade's outputs for each drive: the voltage demand [V], the integrators'
+    rates (..., 3 n_drives: position, speed, current loops) and the position loop's own
+    output omega_ref [rad/s]."""
 
-    command: NDArray
-    speed_reference: NDArray
-    current_reference: NDArray
     voltage: NDArray
-    rates: NDArray        # integrator rates, (..., 3 n_drives)
+    rates: NDArray
+    position_output: NDArray
 
 
 @dataclass(frozen=True)
@@ -105,49 +98,38 @@ class CascadedPI:
     def __post_init__(self) -> None:
         object.__setattr__(self, "n_states", 3 * self.n_drives)
 
-    @property
-    def time_vectorised(self) -> bool:
-        """Whether :meth:`voltage` takes an array of times (n, 1) with states (n, ...)."""
-        return self.opened is None
-
     def split(self, state: NDArray) -> tuple[NDArray, NDArray, NDArray]:
         n = self.n_drives
         return state[..., :n], state[..., n:2 * n], state[..., 2 * n:]
 
     def signals(self, t: float, state: NDArray, sensors: Sensors) -> LoopSignals:
-        g = self.gains
-        position, speed, current = self.split(state)
-        command = np.broadcast_to(self.command(t), np.shape(sensors.cam_angle))
-        feedforward = g.gear_ratio * self.command.rate(t) if g.feedforward else 0.0
-        speed_reference, position_rate = _pi(command - sensors.cam_angle, position,
-                                             g.position_kp, g.position_ki, g.speed_limit,
-                                             feedforward)
-        if self.opened is not None:
-            injected = self.injection(t) if callable(self.injection) else self.injection
-            speed_reference = speed_reference.copy()
-            if self.additive:
-                speed_reference[..., self.opened] = np.clip(
-                    speed_reference[..., self.opened] + injected, -g.speed_limit,
-                    g.speed_limit)
-            else:
-                speed_reference[..., self.opened] = injected
-        current_reference, speed_rate = _pi(speed_reference - sensors.motor_speed, speed,
-                                            g.speed_kp, g.speed_ki, g.current_limit)
-        voltage, current_rate = _pi(current_reference - sensors.current, current,
-                                    g.current_kp, g.current_ki, self.supply_voltage)
-        rates = np.concatenate([position_rate, speed_rate, current_rate], axis=-1)
+        """The loops at ``t`` for ``state`` (3 n_drives: the position, speed and current
+        integrators) and the sensors' readings, by the compiled law :func:`cascade`."""
+        position, speed, current = self.split(np.asarray(state, dtype=float))
+        gains = np.array([packed_gains(self.gains, self.supply_voltage)])
+        command, command_rate = self.command(t), self.command.rate(t)
+        voltage = np.empty(self.n_drives)
+        rates = np.empty((3, self.n_drives))
+        own = np.empty(self.n_drives)
+        jac = np.zeros((5, 6))
+        for d in range(self.n_drives):
+            add, cut = 0.0, math.nan
+            if self.opened == d:
+                injected = self.injection(t) if callable(self.injection) else self.injection
+                add, cut = (injected, math.nan) if self.additive else (0.0, injected)
+            voltage[d], *rate, own[d] = cascade(
+                gains, 0, command, command_rate, float(sensors.cam_angle[d]),
+                float(sensors.motor_speed[d]), float(sensors.current[d]), float(position[d]),
+                float(speed[d]), float(current[d]), add, cut, jac)
+            rates[:, d] = rate
+        rates = rates.ravel()
         if sensors.powered is not None:
             rates = np.where(np.tile(sensors.powered, 3), rates, 0.0)
-        return LoopSignals(command, speed_reference, current_reference, voltage, rates)
+        return LoopSignals(voltage, rates, own)
 
     def position_output(self, t: float, state: NDArray, sensors: Sensors) -> NDArray:
         """The position loops' own outputs omega_ref [rad/s], before any opening."""
-        position, _, _ = self.split(state)
-        error = self.command(t) - sensors.cam_angle
-        g = self.gains
-        feedforward = g.gear_ratio * self.command.rate(t) if g.feedforward else 0.0
-        raw = feedforward + g.position_kp * error + g.position_ki * position
-        return np.clip(raw, -self.gains.speed_limit, self.gains.speed_limit)
+        return self.signals(t, state, sensors).position_output
 
     def initial_state(self, sensors: Sensors, holding_voltage: NDArray) -> NDArray:
         """Integrators that hold the drives still where they are.

@@ -50,26 +50,18 @@ class SigmoidCommand:
 
     def __call__(self, t: ArrayLike) -> float | NDArray:
         """The command at ``t`` [s] (a float, or an array for an array of times) [rad]."""
-        scalar = np.ndim(t) == 0
-        t = np.asarray(t, dtype=float)
-        angle, level = np.full(t.shape, self.initial), self.initial
-        for moment, target in self.steps:
-            angle = angle + (target - level) * smootherstep((t - moment) / self.duration)
-            level = target
-        return float(angle) if scalar else angle
+        return self._evaluate(t, 0)
 
     def rate(self, t: ArrayLike) -> float | NDArray:
         """d(command)/dt [rad/s]: S'(s) = 30 s^2 (1 - s)^2 per step, over the duration."""
-        scalar = np.ndim(t) == 0
-        t = np.asarray(t, dtype=float)
-        total, level = np.zeros(t.shape), self.initial
-        for moment, target in self.steps:
-            s = (t - moment) / self.duration
-            inside = (s > 0.0) & (s < 1.0)
-            total = total + np.where(inside, (target - level) * 30.0 * s * s * (1.0 - s) ** 2
-                                     / self.duration, 0.0)
-            level = target
-        return float(total) if scalar else total
+        return self._evaluate(t, 1)
+
+    def _evaluate(self, t: ArrayLike, which: int) -> float | NDArray:
+        steps = np.array(self.steps, dtype=float).reshape(-1, 2)
+        times = np.asarray(t, dtype=float)
+        values = np.array([sigmoid_command(float(moment), steps, self.duration,
+                                           self.initial)[which] for moment in times.ravel()])
+        return float(values[0]) if times.ndim == 0 else values.reshape(times.shape)
 
     def target_at(self, t: float) -> float:
         """The commanded final angle of the step under way at ``t`` [rad]."""

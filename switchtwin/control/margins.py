@@ -16,7 +16,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import control
 import numpy as np
@@ -55,7 +55,7 @@ def _holding_controller(design: Design, controller: str | None, angle: float,
                         additive: bool = False) -> CascadedPI:
     chosen = design.controller(controller)
     return CascadedPI(chosen.gains, SigmoidCommand((), chosen.command_duration, angle),
-                      2 * len(design.bearers), design.drive.supply_voltage,
+                      len(design.drives), design.drive.supply_voltage,
                       opened=drive_index, injection=injection, additive=additive)
 
 
@@ -85,11 +85,8 @@ def linearise_loop(design: Design, drive: str = "B1M1", angle_deg: float = 90.0,
     plus = probe.with_controller(_holding_controller(design, controller, angle, index, step))
     minus = probe.with_controller(_holding_controller(design, controller, angle, index, -step))
     input_b = (plus.rhs(0.0, x0, mode) - minus.rhs(0.0, x0, mode)) / (2 * step)
-    law = probe.controller
-
     def output(x: NDArray) -> float:
-        xc = x[probe.layout.controller]
-        return float(law.position_output(0.0, xc, probe.sensors(x, mode))[index])
+        return float(probe.position_outputs(0.0, x, mode)[index])
 
     scale = probe.absolute_tolerance(1e3)
     output_c = np.array([(output(x0 + scale[k] * np.eye(x0.size)[k])
@@ -134,15 +131,8 @@ def sweep_response(design: Design, frequencies: NDArray, drive: str = "B1M1",
         t = trajectory.time[keep]
         x = trajectory.states[keep]
         mode = system.initial_mode()
-        sensors = system.sensors(x, mode)
-        y = np.array([law.position_output(tk, xk[system.layout.controller],
-                                          replace(sensors, **{f: getattr(sensors, f)[k]
-                                                              for f in ("current", "motor_angle",
-                                                                        "motor_speed",
-                                                                        "cam_angle",
-                                                                        "cam_speed")},
-                                                  powered=mode.powered))[index]
-                      for k, (tk, xk) in enumerate(zip(t, x, strict=True))])
+        y = np.array([system.position_outputs(tk, xk, mode)[index]
+                      for tk, xk in zip(t, x, strict=True)])
         u = y + amplitude * np.sin(omega * t)
         basis = np.exp(-1j * omega * t)
         weights = np.full(t.size, 1.0)

@@ -1,14 +1,14 @@
 """The fast path: the switch integrated by a compiled, structured W-method.
 
-:class:`FastPath` packs a :class:`~switchtwin.system.SwitchSystem` (rails,
-drives, contacts, cascade, discrete mode) into flat arrays and runs the
-kernel of :mod:`switchtwin.fast.kernel` between events, with the same
+:class:`FastPath` runs the W-method of :mod:`switchtwin.fast.wmethod` on a
+:class:`~switchtwin.system.SwitchSystem`'s packed equations (the same compiled
+parts the reference path integrates) between events, with the same
 contract as the reference :func:`switchtwin.solve.integrate`: samples on
 the output grid and on both sides of every event, events applied exactly at
 their times by the fault objects themselves.
 
 What it supports: the continuous cascade (:class:`CascadedPI`, loop not
-opened), the pin-in-slot and paper contact laws, and every fault.  Anything
+opened), every part of :mod:`switchtwin.parts`, any topology, and every fault.  Anything
 else (a sampled controller, an open-loop profile, a loop opened for margins)
 raises :class:`NotSupportedError`; :func:`switchtwin.simulate.simulate` then says
 so, or uses the reference path when asked to fall back.
@@ -24,13 +24,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from switchtwin.actuation.contact import PaperLaw, PinInSlot
-from switchtwin.actuation.drive import CAM_ANGLE, CURRENT, MOTOR_ANGLE
+from switchtwin import equations as eq
 from switchtwin.control.cascade import CascadedPI
 from switchtwin.errors import InputError, SwitchtwinError, require_int_range, require_positive
-from switchtwin.fast import kernel
+from switchtwin.fast import wmethod
+from switchtwin.parts.drive import CAM_ANGLE, CURRENT, MOTOR_ANGLE
 from switchtwin.solve import ScheduledEvent, Segment, Trajectory, run_plan
-from switchtwin.system import DriveMode, Interaction, SwitchSystem
+from switchtwin.system import DriveMode, SwitchSystem
 
 
 class NotSupportedError(SwitchtwinError):
@@ -46,14 +46,14 @@ class NotSupportedError(SwitchtwinError):
 #: load change), with a fresh W 91 of 790; filtering its estimate hides current errors
 #: (0.08 A against 0.01 A); 0.25-s steps through the holds cost it no accuracy.
 METHOD_DEFAULTS = {"ros2": (3, True, 0.05), "ros34pw2": (1, False, 0.25)}
-METHODS = ("auto", *kernel.W_METHODS)
+METHODS = ("auto", *wmethod.W_METHODS)
 
 
 @dataclass(frozen=True)
 class FastSettings:
     """Error control of the fast path.
 
-    ``method``: the W-method (:data:`switchtwin.fast.kernel.W_METHODS`), or ``"auto"``:
+    ``method``: the W-method (:data:`switchtwin.fast.wmethod.W_METHODS`), or ``"auto"``:
     ROS34PW2 (order 3) while every drive is powered and reads its cam angle, ROS2
     (order 2) in a segment with an unpowered drive or a frozen sensor.  An unpowered
     cam that the rail lets go of coasts to rest against little friction, so where it
@@ -111,158 +111,97 @@ class FastSettings:
 
 
 class FastPath:
-    """A switch packed for the compiled kernel."""
+    """A switch ready for the compiled W-method (its packed arrays and workspaces)."""
 
     def __init__(self, system: SwitchSystem) -> None:
         reason = unsupported_reason(system)
         if reason:
             raise NotSupportedError(f"the fast path cannot run this system: {reason}")
         self.system = system
-        rail, lay = system.rail, system.layout
-        self.omega2 = np.ascontiguousarray(rail.omega**2)
-        self.damping = np.ascontiguousarray(2.0 * rail.damping_ratio * rail.omega)
-        self.gravity = np.ascontiguousarray(rail.gravity_load, dtype=float)
-        self.shapes = np.ascontiguousarray(np.vstack([rail.lateral_shapes,
-                                                      rail.vertical_shapes]))
-        p = system.drives
-        columns = [p.resistance, p.inductance, p.torque_constant, p.back_emf_constant,
-                   p.rotor_inertia, p.rotor_damping, p.gear_ratio, p.gearhead_stiffness,
-                   p.cam_inertia, p.cam_damping, p.gearhead_coulomb_torque, p.brake_torque,
-                   p.friction_speed, p.supply_voltage, system.cam_radius]
-        self.drive = np.ascontiguousarray(np.column_stack(columns), dtype=float)
-        assert self.drive.shape == (lay.n_drives, kernel.N_DRIVE_PARAMETERS)
-        design = system.design
-        contact = np.zeros(kernel.N_CONTACT_PARAMETERS)
-        law = design.contact
-        contact[[kernel.KV_, kernel.CV_, kernel.KL_, kernel.CL_]] = (
-            law.stiffness_vertical, law.damping_vertical, law.stiffness_lateral,
-            law.damping_lateral)
-        if isinstance(law, PinInSlot):
-            contact[kernel.LAW_] = 0.0
-            contact[[kernel.DEPTH_, kernel.SLOT_, kernel.WIDTH_, kernel.EDGE_,
-                     kernel.SMOOTH_]] = (law.engagement_depth, law.slot_half_width,
-                                         law.hopper_width, law.edge_fade, law.smoothing)
-        else:
-            contact[kernel.LAW_] = 1.0
-        contact[kernel.CLEAR_] = system.cam_clearance
-        contact[[kernel.DECK_K_, kernel.DECK_C_, kernel.DECK_S_]] = (
-            design.deck.stiffness, design.deck.damping, design.deck.smoothing)
-        contact[[kernel.HOP_K_, kernel.HOP_C_]] = design.hopper.stiffness, design.hopper.damping
-        self.contact = contact
+        self.packed = system.packed
+        self.work = eq.work_for(self.packed)
+        self.factors = wmethod.factors_for(self.packed)
+        self.inputs = system.inputs(0.0)
         cascade: CascadedPI = system.controller
-        g = cascade.gains
-        control = np.zeros(kernel.N_CONTROL_PARAMETERS)
-        control[:] = (g.position_kp, g.position_ki, g.speed_kp, g.speed_ki, g.current_kp,
-                      g.current_ki, g.speed_limit, g.current_limit,
-                      g.gear_ratio if g.feedforward else 0.0, cascade.supply_voltage,
-                      cascade.command.duration, cascade.command.initial)
-        self.control = control
-        self.steps = np.array(cascade.command.steps, dtype=float).reshape(-1, 2)
+        steps = np.array(cascade.command.steps, dtype=float).reshape(-1, 2)
         #: Where the command's moves start and end: every step ends there.
-        self.stops = np.unique(np.concatenate([self.steps[:, 0],
-                                               self.steps[:, 0] + cascade.command.duration]))
+        self.stops = np.unique(np.concatenate([steps[:, 0],
+                                               steps[:, 0] + cascade.command.duration]))
 
-    # -- packing ------------------------------------------------------------------
-    def pack_mode(self, mode: DriveMode) -> tuple[NDArray, NDArray]:
-        """(mode array (n_drives, 4), drifts array (n, 5)) for the kernel."""
-        packed = np.column_stack([mode.powered.astype(float), mode.brake_engaged.astype(float),
-                                  mode.jammed.astype(float), mode.frozen_angle.astype(float)])
-        codes = {"resistance": 0.0, "torque_constant": 1.0}
-        drifts = np.array([[d.drive, codes[d.parameter], d.start, d.factor, d.duration]
-                           for d in mode.drifts], dtype=float).reshape(-1, 5)
-        return np.ascontiguousarray(packed), drifts
-
-    def rhs(self, t: float, x: NDArray, mode: DriveMode) -> NDArray:
-        """The compiled dx/dt (for checks against :meth:`SwitchSystem.rhs`)."""
-        out = np.empty_like(x, dtype=float)
-        packed, drifts = self.pack_mode(mode)
-        nb = self.system.layout.n_bearers
-        work = np.zeros((12, max(12, 16 * nb)))
-        kernel.rhs(float(t), np.ascontiguousarray(x, dtype=float), out, self.omega2,
-                   self.damping, self.gravity, self.shapes, self.drive, self.contact,
-                   self.control, self.steps, packed, drifts, work, np.zeros((2, 2 * nb)),
-                   np.zeros(2 * nb), False)
+    def rhs(self, t: float, x: NDArray, mode: DriveMode, half: bool = False) -> NDArray:
+        """The compiled dx/dt (``half``: computed on the symmetric half and mirrored)."""
+        out = np.zeros_like(x, dtype=float)
+        packed, drifts = mode.packed()
+        eq.rhs(float(t), np.ascontiguousarray(x, dtype=float), out, self.packed, packed,
+               drifts, self.inputs, self.work, half)
         return out
 
     @property
     def mirrored_design(self) -> bool:
-        """Whether each bearer's two drives (and so the rails' loads) are identical."""
-        return bool(np.array_equal(self.drive[0::2], self.drive[1::2]))
+        """Whether the switch has a mirror symmetry (two identical rails whose parts pair
+        up exactly)."""
+        return self.system.assembly.mirror is not None
 
     def symmetric(self, x: NDArray, packed: NDArray, drifts: NDArray,
                   tolerance: float = 1e-9) -> bool:
-        """Whether the switch in state ``x`` and mode (``packed``, ``drifts``) is symmetric:
-        rail B moves as rail A and each M2 drive as its M1, to ``tolerance`` of each part's
-        size (the rest state is symmetric to round-off)."""
+        """Whether the switch in state ``x`` and mode (``packed``, ``drifts``) is mirror
+        symmetric, to ``tolerance`` of each part's size (the rest state is symmetric to
+        round-off)."""
         if not self.mirrored_design or drifts.size:
             return False
-        if not np.array_equal(packed[0::2], packed[1::2], equal_nan=True):
+        sw = self.packed
+        fold = sw.unit_fold
+        if not np.array_equal(packed, packed[fold], equal_nan=True):
             return False
-        lay = self.system.layout
-        a, b = self._halves(x)
-        return all(np.abs(u - v).max() <= tolerance * max(np.abs(u).max(), 1e-30)
-                   for u, v in zip(a, b, strict=True)) and lay.n_drives % 2 == 0
-
-    def _halves(self, x: NDArray) -> tuple[list[NDArray], list[NDArray]]:
-        lay = self.system.layout
-        drives = x[lay.drives].reshape(lay.n_drives, 5)
-        control = x[lay.controller].reshape(3, lay.n_drives)
-        return ([x[:2 * lay.n_modes], drives[0::2], control[:, 0::2]],
-                [x[2 * lay.n_modes:4 * lay.n_modes], drives[1::2], control[:, 1::2]])
+        source, target = x[sw.mirror_src], x[sw.mirror_dst]
+        groups = [np.concatenate([np.arange(q.start, q.stop), np.arange(v.start, v.stop)])
+                  for q, v in zip(self.system.layout.rail_q, self.system.layout.rail_v,
+                                  strict=True)] + [self.system.layout.unit_state[:, k]
+                                                   for k in range(8)]
+        scale = np.zeros(x.size)
+        for group in groups:
+            group = group[group >= 0]
+            if group.size:
+                scale[group] = max(np.abs(x[group]).max(), 1e-30)
+        return bool(np.all(np.abs(source - target) <= tolerance * scale[sw.mirror_dst]))
 
     def _limiting(self, counts: NDArray, top: int = 3) -> str:
         """The states whose error estimate limited the most accepted steps."""
-        names = self.system.layout.names(self.system.drive_names)
+        names = self.system.layout.state_names
         order = np.argsort(counts)[::-1][:top]
         total = max(counts.sum(), 1.0)
         return ", ".join(f"{names[i]} {100 * counts[i] / total:.0f} %" for i in order
                          if counts[i] > 0)
 
     def symmetrise(self, x: NDArray) -> NDArray:
-        """``x`` with rail B set to rail A and each M2 drive to its M1, exactly."""
+        """``x`` with each mirror state set to its representative's, exactly."""
         x = x.copy()
-        kernel.mirror(x, self.system.layout.n_modes, self.system.layout.n_drives)
+        x[self.packed.mirror_dst] = x[self.packed.mirror_src]
         return x
 
     def tolerances(self, settings: FastSettings) -> tuple[NDArray, NDArray]:
         """Per-state (absolute, relative) tolerances of the error control.
 
-        Absolute: the system's (10 nm and 1 um/s at the bearer nodes, 1 uA, 1 urad at
-        the cam, ...) times ``atol_scale``, and ``current_factor`` times that on the
-        currents (5e-4 A by default: a current's error does not accumulate, and 1e-4 of
-        a 5-A current is what its relative tolerance asks anyway).  Relative: ``rtol``,
-        except none on the motor and cam angles, whose error must be absolute (an
-        angle's size says nothing of its accuracy), and ``rate_factor`` times looser on
-        the rails' modal velocities, which are not what a run is judged by (measured:
-        node displacements still within 0.005 mm of the reference).  The price of both
-        factors is measured in the benchmarks; ``rate_factor=1`` halves the largest
-        current difference of ``single-bearer`` (0.048 -> 0.024 A) for 43 % more steps.
+        Absolute: the system's (10 nm and 1 um/s at the bearer nodes, 1 uA, 1 urad at the
+        cam, ...) times ``atol_scale``, and ``current_factor`` times that on the currents
+        (5e-4 A by default: a current's error does not accumulate, and 1e-4 of a 5-A
+        current is what its relative tolerance asks anyway).  Relative: ``rtol``, except
+        none on the motor and cam angles, whose error must be absolute (an angle's size
+        says nothing of its accuracy), and ``rate_factor`` times looser on the rails'
+        modal velocities, which are not what a run is judged by (measured: node
+        displacements still within 0.005 mm of the reference).  The price of both factors
+        is measured in the benchmarks; ``rate_factor=1`` halves the largest current
+        difference of ``single-bearer`` (0.048 -> 0.024 A) for 43 % more steps.
         """
         lay = self.system.layout
         atol = self.system.absolute_tolerance(settings.atol_scale)
         rtol = np.full(lay.size, settings.rtol)
-        block = rtol[lay.drives].reshape(lay.n_drives, 5)
-        block[:, [MOTOR_ANGLE, CAM_ANGLE]] = 0.0
-        rtol[lay.drives] = block.ravel()
-        for rail in (0, 1):
-            atol[lay.modal_rate(rail)] *= settings.rate_factor
-            rtol[lay.modal_rate(rail)] *= settings.rate_factor
-        block = atol[lay.drives].reshape(lay.n_drives, 5)
-        block[:, CURRENT] *= settings.current_factor
-        atol[lay.drives] = block.ravel()
+        rtol[lay.unit_state[:, [MOTOR_ANGLE, CAM_ANGLE]].ravel()] = 0.0
+        for v in lay.rail_v:
+            atol[v] *= settings.rate_factor
+            rtol[v] *= settings.rate_factor
+        atol[lay.unit_state[:, CURRENT]] *= settings.current_factor
         return atol, rtol
-
-    def interaction(self, x: NDArray) -> Interaction:
-        """:meth:`SwitchSystem.interaction` of states ``x`` (n, N), compiled."""
-        states = np.ascontiguousarray(np.atleast_2d(x), dtype=float)
-        n, nb, nd = states.shape[0], self.system.layout.n_bearers, self.system.layout.n_drives
-        ports, pins = np.empty((n, 4, 2, nb)), np.empty((n, 5, nd))
-        nodes, hopper = np.empty((n, 3, 2, nb)), np.empty((n, 2, nb))
-        kernel.sample_outputs(states, self.shapes, self.drive, self.contact, ports, pins, nodes,
-                              hopper)
-        return Interaction(ports[:, 0], ports[:, 1], ports[:, 2], ports[:, 3], pins[:, 0],
-                           pins[:, 1], pins[:, 2], pins[:, 3], nodes[:, 0], hopper[:, 0],
-                           hopper[:, 1], pins[:, 4], nodes[:, 1], nodes[:, 2])
 
     # -- integration --------------------------------------------------------------
     @staticmethod
@@ -270,20 +209,20 @@ class FastPath:
         """The W-method of a segment whose packed mode is ``packed``."""
         if settings.method != "auto":
             return settings.method
-        healthy = (np.all(packed[:, kernel.POWERED_] > 0.0)
-                   and np.all(np.isnan(packed[:, kernel.FROZEN_])))
+        healthy = (np.all(packed[:, eq.POWERED_] > 0.0)
+                   and np.all(np.isnan(packed[:, eq.FROZEN_])))
         return "ros34pw2" if healthy else "ros2"
 
     def integrate(self, initial_state: NDArray, initial_mode: DriveMode, duration: float,
                   output_step: float, events: Sequence[ScheduledEvent] = (),
                   settings: FastSettings | None = None) -> Trajectory:
-        """Integrate like :func:`switchtwin.solve.integrate`, on the compiled kernel."""
+        """Integrate like :func:`switchtwin.solve.integrate`, on the compiled W-method."""
         settings = settings or FastSettings()
         duration, ordered, grid = run_plan(duration, output_step, events)
         atol, rtol = self.tolerances(settings)
         x = np.array(initial_state, dtype=float)
         mode = initial_mode
-        stats = np.zeros(kernel.LIMITED_ + 2 * x.size)  # counters, steps limited, rejected
+        stats = np.zeros(wmethod.LIMITED_ + 2 * x.size)  # counters, steps limited, rejected
         boundaries = sorted({e.time for e in ordered} | {duration})
         # One buffer for every sample: the grid, each segment's ends, both sides of events.
         capacity = grid.size + 2 * len(boundaries) + 2
@@ -292,7 +231,7 @@ class FastPath:
         row = 0
         segments: list[Segment] = []
         pending = list(ordered)
-        start, label, step = 0.0, "start", settings.initial_step
+        start, label = 0.0, "start"
         halves = 0
         methods: set[str] = set()
         clock = time.perf_counter()
@@ -311,7 +250,7 @@ class FastPath:
             end = next((b for b in boundaries if b > start), None)
             if end is None:
                 break
-            packed, drifts = self.pack_mode(mode)
+            packed, drifts = mode.packed()
             half = settings.symmetry and self.symmetric(x, packed, drifts)
             if half:
                 x = self.symmetrise(x)
@@ -321,14 +260,13 @@ class FastPath:
             local = grid[(grid > start) & (grid < end)]
             method = self.method_for(settings, packed)
             methods.add(method)
-            table, gamma, order = kernel.W_METHODS[method]
+            table, gamma, order = wmethod.W_METHODS[method]
             keep, filtered, max_step = settings.for_method(method)
-            count, step = kernel.integrate_segment(
+            count, step = wmethod.integrate_segment(
                 start, end, x, settings.initial_step, local, states[row:row + local.size], 0,
-                rtol, atol, max_step, keep, settings.max_steps,
-                self.omega2, self.damping, self.gravity, self.shapes, self.drive,
-                self.contact, self.control, self.steps, packed, drifts, stats, half,
-                self.stops, table, gamma, 1.0 / order, filtered)
+                rtol, atol, max_step, keep, settings.max_steps, self.packed, packed, drifts,
+                self.inputs, self.work, self.factors, stats, half, self.stops, table, gamma,
+                1.0 / order, filtered)
             if count == -2:
                 raise SwitchtwinError(
                     f"the fast path tried {settings.max_steps} steps in [{start:g}, {end:g}] s "
@@ -345,12 +283,12 @@ class FastPath:
             start = end
             if end >= duration:
                 break
-        statistics = {"steps": float(stats[kernel.STEPS_]),
-                      "rejected": float(stats[kernel.REJECTED_]),
-                      "nfev": float(stats[kernel.RHS_]),
-                      "njev": float(stats[kernel.JACOBIANS_]),
-                      "limiting_states": self._limiting(stats[kernel.LIMITED_:][:x.size]),
-                      "rejecting_states": self._limiting(stats[kernel.LIMITED_:][x.size:]),
+        statistics = {"steps": float(stats[wmethod.STEPS_]),
+                      "rejected": float(stats[wmethod.REJECTED_]),
+                      "nfev": float(stats[wmethod.RHS_]),
+                      "njev": float(stats[wmethod.JACOBIANS_]),
+                      "limiting_states": self._limiting(stats[wmethod.LIMITED_:][:x.size]),
+                      "rejecting_states": self._limiting(stats[wmethod.LIMITED_:][x.size:]),
                       "symmetric_segments": float(halves), "segments": float(len(segments)),
                       "methods": ", ".join(sorted(methods)),
                       "wall_s": time.perf_counter() - clock}
@@ -366,33 +304,48 @@ def unsupported_reason(system: SwitchSystem) -> str | None:
                 f"reference path)")
     if controller.opened is not None:
         return "a position loop is opened for a loop measurement (use the reference path)"
-    if not isinstance(system.design.contact, PinInSlot | PaperLaw):
-        return f"its contact law {system.design.contact.name!r} has no compiled form"
     if controller.n_drives != system.layout.n_drives:
         return "the controller's drive count differs from the switch's"
     return None
 
 
 def compile_kernels() -> float:
-    """Compile (or load from Numba's on-disk cache) the kernels a run uses, on a tiny
-    problem; returns the seconds taken (a cold compile or a cache load)."""
+    """Compile (or load from Numba's on-disk cache) the kernels a run uses, on the smallest
+    switch; returns the seconds taken (a cold compile or a cache load)."""
     clock = time.perf_counter()
-    nm, nb = 2, 1
-    nd = 2 * nb
-    n = 4 * nm + 8 * nd
-    drive = np.ones((nd, kernel.N_DRIVE_PARAMETERS))
-    contact = np.ones(kernel.N_CONTACT_PARAMETERS)
-    control = np.ones(kernel.N_CONTROL_PARAMETERS)
-    mode = np.ones((nd, 4))
-    mode[:, kernel.FROZEN_] = math.nan
-    table, gamma, _ = kernel.W_METHODS["ros2"]
-    kernel.integrate_segment(0.0, 1e-3, np.zeros(n), 1e-4, np.zeros(0), np.zeros((0, n)), 0,
-                             np.full(n, 1e-3), np.ones(n), 1e-3, 1, 1000, np.ones(nm), np.ones(nm),
-                             np.zeros(nm), np.ones((2 * nb, nm)), drive, contact, control,
-                             np.zeros((1, 2)), mode, np.zeros((0, 5)),
-                             np.zeros(kernel.LIMITED_), True, np.zeros(1), table, gamma, 0.5,
-                             True)
-    kernel.sample_outputs(np.zeros((1, n)), np.ones((2 * nb, nm)), drive, contact,
-                          np.zeros((1, 4, 2, nb)), np.zeros((1, 5, nd)), np.zeros((1, 3, 2, nb)),
-                          np.zeros((1, 2, nb)))
+    from switchtwin.control.cascade import CascadeGains
+    from switchtwin.control.command import SigmoidCommand
+    from switchtwin.design import load_design
+
+    design = load_design()
+    gains = CascadeGains(1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
+    command = SigmoidCommand(((0.0, 0.1),), 1.0)
+    small = dataclasses_replace_bearers(design)
+    system = SwitchSystem(small, CascadedPI(gains, command, len(small.drives),
+                                            small.drive.supply_voltage))
+    path = FastPath(system)
+    x = np.zeros(system.n_states)
+    mode = system.initial_mode()
+    table, gamma, _ = wmethod.W_METHODS["ros2"]
+    packed, drifts = mode.packed()
+    wmethod.integrate_segment(0.0, 1e-3, x, 1e-4, np.zeros(0), np.zeros((0, x.size)), 0,
+                              np.full(x.size, 1e-3), np.ones(x.size), 1e-3, 1, 1000,
+                              path.packed, packed, drifts, path.inputs, path.work,
+                              path.factors, np.zeros(wmethod.LIMITED_), True, np.zeros(1),
+                              table, gamma, 0.5, True)
+    system.outputs(np.zeros(1), x[None, :], np.zeros(1, dtype=np.int64), [mode])
     return time.perf_counter() - clock
+
+
+def dataclasses_replace_bearers(design):
+    """The design cut to its first bearer and a coarse rail (a tiny switch to compile on)."""
+    import dataclasses
+
+    from switchtwin.design import default_drives
+
+    rail = dataclasses.replace(design.rail, n_elements=3, length=design.bearers[0].position)
+    bearer = dataclasses.replace(design.bearers[0], position=rail.length)
+    rails = tuple(dataclasses.replace(spec, rail=rail) for spec in design.rails)
+    model = dataclasses.replace(design.model, low_modes=2)
+    return dataclasses.replace(design, rail=rail, rails=rails, bearers=(bearer,),
+                               drives=default_drives((bearer,)), model=model)

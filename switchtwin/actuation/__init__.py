@@ -1,1 +1,0 @@
-"""Actuation: DC motor + gearhead + cam drives, cam kinematics and contact laws."""

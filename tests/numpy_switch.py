@@ -1,0 +1,197 @@
+"""A second implementation of the switch's equations, in NumPy, kept as a check.
+
+The package defines each law once (compiled, in ``switchtwin.parts`` and
+``switchtwin.control``).  This module writes the same laws again from MODEL.md,
+directly and without the compiled code or its derivatives, and evaluates the
+whole right-hand side from a system's state: the tests compare the two to
+round-off.  It takes the topology (which ports and drives each part touches)
+from the assembly, so any topology can be checked.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from switchtwin.parts.drive import CAM_ANGLE, CAM_SPEED, CURRENT, MOTOR_ANGLE, MOTOR_SPEED
+from switchtwin.system import DriveMode, SwitchSystem
+
+
+# -- the laws (MODEL.md sections 3-5), written afresh ----------------------------------------
+def ramp(p, eps):
+    return np.where(p <= 0.0, 0.0, np.where(p < eps, p * p / (2.0 * eps), p - 0.5 * eps))
+
+
+def step_down(value, start, end):
+    s = np.clip((value - start) / (end - start), 0.0, 1.0)
+    return 1.0 - s * s * (3.0 - 2.0 * s)
+
+
+def unilateral(p, rate, k, c, eps):
+    return max(k * ramp(p, eps) + c * rate * min(max(p / eps, 0.0), 1.0), 0.0)
+
+
+def pin_in_slot(par, offset, penetration, offset_rate, penetration_rate):
+    kv, cv, kl, cl, depth, slot, width, edge, eps = par[:9]
+    under = step_down(abs(offset), 0.5 * width - edge, 0.5 * width)
+    vertical = under * unilateral(penetration, penetration_rate, kv, cv, eps)
+    engaged = step_down(-penetration, 0.0, depth) * step_down(abs(offset), slot - edge, slot)
+    return engaged * (kl * offset + cl * offset_rate), vertical
+
+
+def paper(par, offset, penetration, offset_rate, penetration_rate):
+    kv, cv, kl, cl = par[:4]
+    vertical = kv * penetration + cv * penetration_rate
+    if penetration > 0.0 and vertical > 0.0:
+        return kl * offset + cl * offset_rate, vertical
+    return 0.0, 0.0
+
+
+def command(t, steps, duration, initial):
+    angle, level, rate = initial, initial, 0.0
+    for moment, target in steps:
+        s = (t - moment) / duration
+        if s >= 1.0:
+            angle += target - level
+        elif s > 0.0:
+            angle += (target - level) * (6 * s**5 - 15 * s**4 + 10 * s**3)
+            rate += (target - level) * (30 * s**4 - 60 * s**3 + 30 * s**2) / duration
+        level = target
+    return angle, rate
+
+
+def pi(error, integral, kp, ki, limit, feedforward=0.0):
+    raw = feedforward + kp * error + ki * integral
+    output = min(max(raw, -limit), limit)
+    return output, error + (output - raw) / kp
+
+
+def numpy_rhs(system: SwitchSystem, t: float, x: np.ndarray, mode: DriveMode) -> np.ndarray:
+    """dx/dt of ``system`` (with its compiled cascade) from the laws above."""
+    assembly, sw = system.assembly, system.packed
+    out = np.zeros_like(x)
+    # Port motion.
+    u = np.zeros(assembly.n_dofs)
+    v = np.zeros(assembly.n_dofs)
+    for r, body in enumerate(assembly.bodies):
+        q, qd = x[assembly.rail_q[r]], x[assembly.rail_v[r]]
+        for p, port in enumerate(assembly.ports):
+            if port.rail == r:
+                k = body.port_nodes.index(port.node)
+                u[2 * p] = body.modal.lateral_shapes[k] @ q
+                u[2 * p + 1] = body.modal.vertical_shapes[k] @ q
+                v[2 * p] = body.modal.lateral_shapes[k] @ qd
+                v[2 * p + 1] = body.modal.vertical_shapes[k] @ qd
+    # Connectors.
+    force = np.zeros(assembly.n_dofs)
+    torque = np.zeros(len(assembly.units))
+    for con in assembly.connectors:
+        p0 = con.ports[0]
+        if con.kind in ("pin-in-slot", "paper"):
+            unit = assembly.units[con.drive]
+            states = assembly.unit_state[con.drive]
+            theta, omega = x[states[3]], x[states[4]]
+            ay, az, c = unit.cam_lateral_radius, unit.cam_vertical_radius, unit.cam_clearance
+            pin = np.array([ay * (1 - np.cos(theta)), az * np.sin(theta) - c])
+            dpin = np.array([ay * np.sin(theta), az * np.cos(theta)])
+            law = pin_in_slot if con.kind == "pin-in-slot" else paper
+            fy, fz = law(con.parameters[3:], pin[0] - u[2 * p0], pin[1] - u[2 * p0 + 1],
+                         dpin[0] * omega - v[2 * p0], dpin[1] * omega - v[2 * p0 + 1])
+            force[2 * p0] += fy
+            force[2 * p0 + 1] += fz
+            torque[con.drive] += fy * dpin[0] + fz * dpin[1]
+        elif con.kind == "deck":
+            k, c, eps = con.parameters[:3]
+            force[2 * p0 + 1] += unilateral(-u[2 * p0 + 1], -v[2 * p0 + 1], k, c, eps)
+        else:                                        # hopper
+            p1 = con.ports[1]
+            k, c = con.parameters[:2]
+            for axis in (0, 1):
+                f = (k * (u[2 * p1 + axis] - u[2 * p0 + axis])
+                     + c * (v[2 * p1 + axis] - v[2 * p0 + axis]))
+                force[2 * p0 + axis] += f
+                force[2 * p1 + axis] -= f
+    # Rails: q'' = Phi^T F + g - Omega^2 q - D q'.
+    for r, body in enumerate(assembly.bodies):
+        modal = body.modal
+        load = modal.gravity_load.copy()
+        for p, port in enumerate(assembly.ports):
+            if port.rail == r:
+                k = body.port_nodes.index(port.node)
+                load += modal.lateral_shapes[k] * force[2 * p]
+                load += modal.vertical_shapes[k] * force[2 * p + 1]
+        q, qd = x[assembly.rail_q[r]], x[assembly.rail_v[r]]
+        out[assembly.rail_q[r]] = qd
+        out[assembly.rail_v[r]] = (load - modal.omega**2 * q
+                                   - 2 * modal.damping_ratio * modal.omega * qd)
+    # Drives and their cascades (MODEL.md sections 4 and 5).
+    cascade = system.controller
+    g = cascade.gains
+    angle_cmd, rate_cmd = command(t, cascade.command.steps, cascade.command.duration,
+                                  cascade.command.initial)
+    for d, unit in enumerate(assembly.units):
+        p = unit.parameters
+        s = assembly.unit_state[d]
+        i, theta_m, omega_m, theta_c, omega_c, int_p, int_w, int_i = x[s]
+        powered = bool(mode.powered[d])
+        resistance, torque_constant = p.resistance, p.torque_constant
+        for drift in mode.drifts:
+            if drift.drive == d:
+                if drift.parameter == "resistance":
+                    resistance *= drift.multiplier(t)
+                else:
+                    torque_constant *= drift.multiplier(t)
+        reading = theta_c if np.isnan(mode.frozen_angle[d]) else mode.frozen_angle[d]
+        current = i if powered else 0.0
+        reference, rate_p = pi(angle_cmd - reading, int_p, g.position_kp, g.position_ki,
+                               g.speed_limit, g.gear_ratio * rate_cmd if g.feedforward else 0.0)
+        current_ref, rate_w = pi(reference - omega_m, int_w, g.speed_kp, g.speed_ki,
+                                 g.current_limit)
+        demand, rate_i = pi(current_ref - current, int_i, g.current_kp, g.current_ki,
+                            cascade.supply_voltage)
+        voltage = np.clip(demand, -p.supply_voltage, p.supply_voltage) if powered else 0.0
+        t_go = p.gearhead_stiffness * (theta_m / p.gear_ratio - theta_c)
+        level = p.gearhead_coulomb_torque + (p.brake_torque if mode.brake_engaged[d]
+                                             and not powered else 0.0)
+        friction = level * np.tanh(omega_m / p.friction_speed)
+        rates = np.zeros(8)
+        if powered:
+            rates[0] = (voltage - resistance * i - p.back_emf_constant * omega_m) / p.inductance
+            rates[5:] = rate_p, rate_w, rate_i
+        rates[1] = omega_m
+        rates[2] = (torque_constant * current - p.rotor_damping * omega_m - t_go / p.gear_ratio
+                    - friction) / p.rotor_inertia
+        if not mode.jammed[d]:
+            rates[3] = omega_c
+            rates[4] = (t_go - p.cam_damping * omega_c - torque[d]) / p.cam_inertia
+        out[s] = rates
+    return out
+
+
+# -- the drive's linear model, derived by hand (a check on the compiled drive) --------------
+def linear_drive_matrices(p) -> tuple[NDArray, NDArray, NDArray]:
+    """Linear model x' = A x + B V + E T_L of one powered, friction-free drive (SI).
+
+    Returns (A (5x5), B (5,), E (5,)) in the state order of :data:`DRIVE_STATES`.
+    """
+    n = p.gear_ratio
+    k = p.gearhead_stiffness
+    A = np.zeros((5, 5))
+    A[CURRENT, CURRENT] = -p.resistance / p.inductance
+    A[CURRENT, MOTOR_SPEED] = -p.back_emf_constant / p.inductance
+    A[MOTOR_ANGLE, MOTOR_SPEED] = 1.0
+    A[MOTOR_SPEED, CURRENT] = p.torque_constant / p.rotor_inertia
+    A[MOTOR_SPEED, MOTOR_SPEED] = -p.rotor_damping / p.rotor_inertia
+    A[MOTOR_SPEED, MOTOR_ANGLE] = -k / (n * n * p.rotor_inertia)
+    A[MOTOR_SPEED, CAM_ANGLE] = k / (n * p.rotor_inertia)
+    A[CAM_ANGLE, CAM_SPEED] = 1.0
+    A[CAM_SPEED, MOTOR_ANGLE] = k / (n * p.cam_inertia)
+    A[CAM_SPEED, CAM_ANGLE] = -k / p.cam_inertia
+    A[CAM_SPEED, CAM_SPEED] = -p.cam_damping / p.cam_inertia
+    B = np.zeros(5)
+    B[CURRENT] = 1.0 / p.inductance
+    E = np.zeros(5)
+    E[CAM_SPEED] = -1.0 / p.cam_inertia
+    return A, B, E
+
+
