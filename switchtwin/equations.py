@@ -319,13 +319,12 @@ def drift_multiplier(t, drifts, d, parameter):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def unit_rates(t, d, s, load_torque, sw, mode, drifts, inputs, command, rates, jac, jd,
-               work):
+def unit_rates(t, d, s, load_torque, sw_cascade, drive_par, gain_par, mode, drifts, inputs,
+               command, rates, jac, jd, cascade_jac):
     """Rates of drive unit ``d`` from its local states ``s`` (8) under load torque T_L [N m]
     into ``rates`` (8); with ``jd >= 0``, their Jacobian by (s, T_L) into ``jac[jd, jd]`` (8, 9).  Returns
-    the applied voltage [V].  ``command`` is (angle [rad], rate [rad/s])."""
-    sw_cascade, drive_par, gain_par = sw.cascade, sw.drive_par, sw.gain_par
-    cascade_jac = work.cascade_jac
+    the applied voltage [V].  ``command`` is (angle [rad], rate [rad/s]).  (The packed
+    switch's arrays are passed one by one: this runs in the hot loop.)"""
     powered = mode[d, POWERED_] > 0.5
     brake = mode[d, BRAKE_] > 0.5
     jammed = mode[d, JAMMED_] > 0.5
@@ -397,18 +396,16 @@ def unit_rates(t, d, s, load_torque, sw, mode, drifts, inputs, command, rates, j
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def unit_command(t, sw):
+def unit_command(t, steps, command_par):
     """The command profile at ``t``: (angle [rad], rate [rad/s])."""
-    command_par, steps = sw.command_par, sw.steps
     return sigmoid_command(t, steps, command_par[0], command_par[1])
 
 
 # -- the whole switch -------------------------------------------------------------------------
 @njit(cache=True, error_model="numpy", inline="always")
-def mirror(z, sw):
+def mirror(z, mirror_src, mirror_dst):
     """Copy each representative state onto its mirror (the symmetric half of a state or a
     rate)."""
-    mirror_dst, mirror_src = sw.mirror_dst, sw.mirror_src
     for i in range(mirror_src.size):
         z[mirror_dst[i]] = z[mirror_src[i]]
 
@@ -423,6 +420,7 @@ def rhs(t, x, out, sw, mode, drifts, inputs, work, half):
     rail_modes, shape, unit_active, unit_state = sw.rail_modes, sw.shape, sw.unit_active, sw.unit_state
     local, port_f, torque, unit_jac = work.local, work.port_f, work.torque, work.unit_jac
     voltage = work.voltage
+    drive_par, gain_par, cascade_jac = sw.drive_par, sw.gain_par, work.cascade_jac
     port_motion(x, sw, work, half)
     connector_forces(x, sw, work, False, half)
     for r in range(rail_modes.shape[0]):
@@ -437,7 +435,7 @@ def rhs(t, x, out, sw, mode, drifts, inputs, work, half):
                 load += shape[j, k] * port_f[j]
             out[q0 + k] = x[v0 + k]
             out[v0 + k] = load - omega2[m] * x[q0 + k] - mode_damping[m] * x[v0 + k]
-    command = unit_command(t, sw)
+    command = unit_command(t, sw.steps, sw.command_par)
     s, rates = local[0], local[1]
     for d in range(unit_state.shape[0]):
         if half and not unit_active[d]:
@@ -447,12 +445,12 @@ def rhs(t, x, out, sw, mode, drifts, inputs, work, half):
             s[k] = x[unit_state[d, k]]
         for k in range(size, 8):
             s[k] = 0.0
-        voltage[d] = unit_rates(t, d, s, torque[d], sw, mode, drifts, inputs,
-                                command, rates, unit_jac, -1, work)
+        voltage[d] = unit_rates(t, d, s, torque[d], sw_cascade, drive_par, gain_par, mode,
+                                drifts, inputs, command, rates, unit_jac, -1, cascade_jac)
         for k in range(size):
             out[unit_state[d, k]] = rates[k]
     if half:
-        mirror(out, sw)
+        mirror(out, sw.mirror_src, sw.mirror_dst)
 
 
 @njit(cache=True, error_model="numpy")
@@ -464,9 +462,10 @@ def local_jacobians(t, x, sw, mode, drifts, inputs, work, half):
     sw_cascade, unit_active, unit_con, unit_con_ptr = sw.cascade, sw.unit_active, sw.unit_con, sw.unit_con_ptr
     unit_state = sw.unit_state
     con_jac, local, torque, unit_jac = work.con_jac, work.local, work.torque, work.unit_jac
+    drive_par, gain_par, cascade_jac = sw.drive_par, sw.gain_par, work.cascade_jac
     port_motion(x, sw, work, half)
     connector_forces(x, sw, work, True, half)
-    command = unit_command(t, sw)
+    command = unit_command(t, sw.steps, sw.command_par)
     s, rates = local[0], local[1]
     for d in range(unit_state.shape[0]):
         if half and not unit_active[d]:
@@ -476,8 +475,8 @@ def local_jacobians(t, x, sw, mode, drifts, inputs, work, half):
             s[k] = x[unit_state[d, k]]
         for k in range(size, 8):
             s[k] = 0.0
-        unit_rates(t, d, s, torque[d], sw, mode, drifts, inputs, command, rates, unit_jac, d,
-                   work)
+        unit_rates(t, d, s, torque[d], sw_cascade, drive_par, gain_par, mode, drifts, inputs,
+                   command, rates, unit_jac, d, cascade_jac)
         theta_slope, omega_slope = 0.0, 0.0
         for i in range(unit_con_ptr[d], unit_con_ptr[d + 1]):
             c = unit_con[i]
@@ -497,10 +496,11 @@ def time_derivative(t, x, f0, f_t, sw, mode, drifts, inputs, work, half):
     the moving command, lose an order (Prothero-Robinson order reduction)."""
     sw_cascade, unit_active, unit_state = sw.cascade, sw.unit_active, sw.unit_state
     local, torque, unit_jac = work.local, work.torque, work.unit_jac
+    drive_par, gain_par, cascade_jac = sw.drive_par, sw.gain_par, work.cascade_jac
     for i in range(f_t.size):
         f_t[i] = 0.0
     delta = 1e-7 * max(1.0, abs(t))
-    command = unit_command(t + delta, sw)
+    command = unit_command(t + delta, sw.steps, sw.command_par)
     s, rates = local[0], local[1]
     size = 8 if sw_cascade else 5
     for d in range(unit_state.shape[0]):
@@ -510,13 +510,13 @@ def time_derivative(t, x, f0, f_t, sw, mode, drifts, inputs, work, half):
             s[k] = x[unit_state[d, k]]
         for k in range(size, 8):
             s[k] = 0.0
-        unit_rates(t + delta, d, s, torque[d], sw, mode, drifts, inputs, command, rates,
-                   unit_jac, -1, work)
+        unit_rates(t + delta, d, s, torque[d], sw_cascade, drive_par, gain_par, mode, drifts,
+                   inputs, command, rates, unit_jac, -1, cascade_jac)
         for k in range(size):
             index = unit_state[d, k]
             f_t[index] = (rates[k] - f0[index]) / delta
     if half:
-        mirror(f_t, sw)
+        mirror(f_t, sw.mirror_src, sw.mirror_dst)
 
 
 @njit(cache=True, error_model="numpy")
@@ -628,15 +628,16 @@ def sample_outputs(times, states, segment, modes, drifts, inputs, sw, work, port
         for c in range(con_kind.size):
             for i in range(5):
                 con_out[row, c, i] = work_con_out[c, i]
-        command = unit_command(times[row], sw)
+        command = unit_command(times[row], sw.steps, sw.command_par)
         for d in range(unit_state.shape[0]):
             for i in range(size):
                 s[i] = x[unit_state[d, i]]
             for i in range(size, 8):
                 s[i] = 0.0
             torque[row, d] = work_torque[d]
-            voltage[row, d] = unit_rates(times[row], d, s, work_torque[d], sw, mode, chosen,
-                                         inputs[k], command, rates, work.unit_jac, -1, work)
+            voltage[row, d] = unit_rates(times[row], d, s, work_torque[d], sw.cascade,
+                                         drive_par, sw.gain_par, mode, chosen, inputs[k],
+                                         command, rates, work.unit_jac, -1, work.cascade_jac)
             p = drive_par[d]
             friction[row, d] = drive_part.friction_torque(
                 p[TC_], p[TB_], p[WEPS_], s[U_WM], mode[d, POWERED_] > 0.5,
@@ -649,7 +650,7 @@ def position_outputs(t, x, sw, mode, inputs, out):
     """Each drive's position-loop output omega_ref [rad/s] (before any cut or injection):
     the signal a loop-transfer measurement reads."""
     gain_par, unit_state = sw.gain_par, sw.unit_state
-    command = unit_command(t, sw)
+    command = unit_command(t, sw.steps, sw.command_par)
     jac = np.zeros((5, 6))
     for d in range(unit_state.shape[0]):
         frozen = mode[d, FROZEN_]

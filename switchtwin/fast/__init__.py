@@ -120,7 +120,7 @@ class FastPath:
         self.system = system
         self.packed = system.packed
         self.work = eq.work_for(self.packed)
-        self.factors = wmethod.factors_for(self.packed)
+        self.factors = wmethod.factors_for(self.packed, system.n_states)
         self.inputs = system.inputs(0.0)
         cascade: CascadedPI = system.controller
         steps = np.array(cascade.command.steps, dtype=float).reshape(-1, 2)

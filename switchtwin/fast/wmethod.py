@@ -35,7 +35,9 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from switchtwin import equations as eq
 
@@ -126,16 +128,27 @@ class Factors(NamedTuple):
     force: np.ndarray        # (P,) scratch: port forces
     rhs_s: np.ndarray        # (S,) scratch: the port system's right-hand side
     y0: np.ndarray           # (D, 8) scratch: unit solutions
+    f0: np.ndarray           # (N,) the integrator's rates at the step's start
+    f1: np.ndarray           # (N,) and at its stages and end
+    ks: np.ndarray           # (4, N) the stages
+    estimate: np.ndarray     # (N,) the error estimate
+    stage: np.ndarray        # (N,) a stage's right-hand side
+    y_new: np.ndarray        # (N,) the step's solution
+    f_t: np.ndarray          # (N,) df/dt
 
 
-def factors_for(sw: eq.Packed) -> Factors:
+def factors_for(sw: eq.Packed, n_states: int) -> Factors:
     n_modes, n_dofs, n_units = sw.omega2.size, sw.dof_rail.size, sw.unit_state.shape[0]
     return Factors(np.zeros(n_modes), np.zeros((n_dofs, n_dofs)), np.zeros((n_units, 8, 8)),
                    np.zeros((n_units, 8), dtype=np.int64), np.zeros((n_units, 8)),
                    np.zeros((n_dofs, n_dofs)), np.zeros((n_dofs, n_dofs)),
                    np.zeros((1, n_dofs, n_dofs)), np.zeros((1, n_dofs), dtype=np.int64),
                    np.full(n_dofs, -1, dtype=np.int64), np.zeros(n_dofs), np.zeros(n_dofs),
-                   np.zeros(n_dofs), np.zeros(n_dofs), np.zeros((n_units, 8)))
+                   np.zeros(n_dofs), np.zeros(n_dofs), np.zeros((n_units, 8)),
+                   np.zeros(n_states), np.zeros(n_states),
+                   np.zeros((max(m[0].shape[0] for m in W_METHODS.values()), n_states)),
+                   np.zeros(n_states), np.zeros(n_states), np.zeros(n_states),
+                   np.zeros(n_states))
 
 
 @njit(cache=True, error_model="numpy", fastmath=LINEAR_ALGEBRA_FASTMATH, inline="always")
@@ -409,7 +422,65 @@ def solve(mu, b, z, sw, work, fw, half):
             z[v_at + k] += fac[first + k] * mu * load
             z[q_at + k] = b[q_at + k] + mu * z[v_at + k]
     if half:
-        eq.mirror(z, sw)
+        eq.mirror(z, sw.mirror_src, sw.mirror_dst)
+
+
+# -- borrowed arrays: no reference counting in the hot loop -----------------------------------
+# Every compiled call that takes an array, or takes one out of a tuple, increments and
+# decrements its reference count atomically: sampled with perf, those two instructions
+# were 37 % of a step.  Inside one :func:`integrate_segment` call the arrays are owned by
+# its caller, so the loop runs on borrowed views of them (the same data, no owner to
+# count), made once per segment.
+@intrinsic
+def borrowed(typingctx, array):
+    """A view of ``array`` that owns nothing (no reference count): valid while its owner
+    lives, which the caller of :func:`integrate_segment` guarantees."""
+    if not isinstance(array, types.Array):
+        return None
+
+    def codegen(context, builder, signature, arguments):
+        source = context.make_array(signature.args[0])(context, builder, value=arguments[0])
+        view = context.make_array(signature.return_type)(context, builder)
+        view.data, view.shape, view.strides = source.data, source.shape, source.strides
+        view.itemsize, view.nitems = source.itemsize, source.nitems
+        view.meminfo = cgutils.get_null_value(view.meminfo.type)
+        view.parent = cgutils.get_null_value(view.parent.type)
+        return view._getvalue()
+
+    return array(array), codegen
+
+
+@njit(cache=True)
+def _borrow_packed(sw):
+    return eq.Packed(borrowed(sw.omega2), borrowed(sw.mode_damping), borrowed(sw.gravity),
+                     borrowed(sw.mode_q), borrowed(sw.mode_v), borrowed(sw.rail_modes),
+                     borrowed(sw.rail_dofs), borrowed(sw.rail_active), borrowed(sw.dof_rail),
+                     borrowed(sw.shape), borrowed(sw.dof_fold), borrowed(sw.con_kind),
+                     borrowed(sw.con_port), borrowed(sw.con_drive), borrowed(sw.con_par),
+                     borrowed(sw.con_active), borrowed(sw.unit_state), borrowed(sw.drive_par),
+                     borrowed(sw.gain_par), borrowed(sw.unit_active), borrowed(sw.unit_fold),
+                     borrowed(sw.unit_con_ptr), borrowed(sw.unit_con), borrowed(sw.pair_a),
+                     borrowed(sw.pair_b), borrowed(sw.mirror_src), borrowed(sw.mirror_dst),
+                     borrowed(sw.steps), borrowed(sw.command_par), sw.cascade)
+
+
+@njit(cache=True)
+def _borrow_work(work):
+    return eq.Work(borrowed(work.port_u), borrowed(work.port_v), borrowed(work.port_f),
+                   borrowed(work.torque), borrowed(work.con_out), borrowed(work.con_jac),
+                   borrowed(work.unit_jac), borrowed(work.cascade_jac), borrowed(work.local),
+                   borrowed(work.voltage))
+
+
+@njit(cache=True)
+def _borrow_factors(fw):
+    return Factors(borrowed(fw.fac), borrowed(fw.flex), borrowed(fw.unit_lu),
+                   borrowed(fw.unit_piv), borrowed(fw.unit_w), borrowed(fw.m_mat),
+                   borrowed(fw.n_mat), borrowed(fw.port_a), borrowed(fw.port_piv),
+                   borrowed(fw.system), borrowed(fw.u0), borrowed(fw.v0), borrowed(fw.force),
+                   borrowed(fw.rhs_s), borrowed(fw.y0), borrowed(fw.f0), borrowed(fw.f1),
+                   borrowed(fw.ks), borrowed(fw.estimate), borrowed(fw.stage),
+                   borrowed(fw.y_new), borrowed(fw.f_t))
 
 
 # -- the integrator -------------------------------------------------------------------------
@@ -434,15 +505,18 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
     ``gamma``; ``exponent`` is 1 / (embedded order + 1), the step-size controller's;
     ``filtered`` filters the error estimate through (I - gamma h W)^-1.
     """
+    sw, work, fw = _borrow_packed(sw), _borrow_work(work), _borrow_factors(fw)
+    mode, drifts, inputs = borrowed(mode), borrowed(drifts), borrowed(inputs)
+    y, out_times, out_states = borrowed(y), borrowed(out_times), borrowed(out_states)
+    rtol, atol, stats, stops = borrowed(rtol), borrowed(atol), borrowed(stats), borrowed(stops)
+    tableau = borrowed(tableau)
     n = y.size
-    f0 = np.empty(n)
-    f1 = np.empty(n)
     n_stages = tableau.shape[0]
-    ks = np.zeros((n_stages, n))
-    estimate = np.zeros(n)
-    stage = np.zeros(n)
-    y_new = np.zeros(n)
-    f_t = np.zeros(n)
+    f0, f1, ks, estimate = fw.f0, fw.f1, fw.ks, fw.estimate
+    stage, y_new, f_t = fw.stage, fw.y_new, fw.f_t
+    for i in range(n):
+        f_t[i] = 0.0
+        estimate[i] = 0.0
     t = t0
     eq.rhs(t, y, f0, sw, mode, drifts, inputs, work, half)
     stats[RHS_] += 1
