@@ -25,6 +25,7 @@ Commands:
   tune       design the cascaded PI gains (current, speed, position) and print
              them as the design file's [control] tables
   validate   FE-Rail validation against closed forms and the source paper
+  serve      the interactive twin in the browser: edit the design, see the throw
 
 A DESIGN is "repoint" (bundled) or the path of a design TOML file; a SCENARIO is
 "normal", "single-bearer", "bearer1-fails" or the path of a scenario TOML file.
@@ -219,6 +220,13 @@ def _tune(arguments: argparse.Namespace) -> int:
     return 0
 
 
+def _serve(arguments: argparse.Namespace) -> int:
+    from switchtwin.web import serve
+
+    serve(arguments.design, host=arguments.host, port=arguments.port)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="switchtwin", description=DESCRIPTION,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -294,6 +302,19 @@ def build_parser() -> argparse.ArgumentParser:
                                    "and the source paper's section 2.2.")
     design_argument(validate)
     validate.set_defaults(handler=_validate)
+
+    serve = commands.add_parser("serve", help="the interactive twin in the browser",
+                                description="Serve a local web app: edit every value of the "
+                                "design, pick a scenario and a fault, and see the throw, the "
+                                "requirement verdicts and the rails' shape after each edit. "
+                                "Listens on 127.0.0.1 (this machine only) unless --host says "
+                                "otherwise.")
+    serve.add_argument("design", nargs="?", default="repoint", help="design name or file")
+    serve.add_argument("--port", type=int, default=8050, help="TCP port (default 8050)")
+    serve.add_argument("--host", default="127.0.0.1",
+                       help="address to listen on (default 127.0.0.1: this machine only; "
+                       "0.0.0.0 opens it to the network)")
+    serve.set_defaults(handler=_serve)
     return parser
 
 
