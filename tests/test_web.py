@@ -231,10 +231,19 @@ def _state(page) -> tuple[str, str]:
     return page.inner_text("#verdicts"), page.evaluate(CURRENT_FINGERPRINT)
 
 
-def _edit(page, name: str, value: str) -> None:
-    field = page.locator(f'input[name="{name}"]')
+def _edit_input(page, selector: str, value: str) -> None:
+    field = page.locator(selector)
     field.fill(value)
     field.press("Enter")
+
+
+def _edit(page, name: str, value: str) -> None:
+    _edit_input(page, f'input[name="{name}"]', value)
+
+
+def _choose(page, dropdown: str, option: str) -> None:
+    page.click(dropdown)
+    page.get_by_role("option", name=option, exact=True).click()
 
 
 def _wait_for_change(page, before: tuple[str, str], timeout: float = 15.0) -> float:
@@ -301,6 +310,41 @@ def test_the_page_in_a_browser(server, browser, tmp_path):
     page.wait_for_function(
         "!document.querySelector('#status').innerText.startsWith('Not run')")
     message.wait_for(state="hidden")
+
+    # a fault: a jammed cam at B1 stops the throw, and the outcome says so
+    before = _state(page)
+    _choose(page, "#fault-kind", "cam_jam")
+    _wait_for_change(page, before)
+    assert "cam_jam of B1M1" in page.inner_text("#status")
+    assert "does not complete" in page.inner_text("#outcome")
+    # a fault time after the run: the message at the fault, nothing runs
+    settled = _state(page)
+    _edit_input(page, "#fault-time", "99")
+    page.wait_for_function("document.querySelector('#fault-error').innerText.includes("
+                           "'faults[0].time_s')")
+    assert "<= duration_s = 12 s" in page.inner_text("#fault-error")
+    assert _state(page) == settled
+    before = settled
+    _choose(page, "#fault-kind", "none")
+    _wait_for_change(page, before)
+    assert page.inner_text("#fault-error") == ""
+
+    # an uploaded scenario whose fault names a drive the design lacks: the run fails,
+    # the page says why and keeps working
+    scenario = tmp_path / "ghost-drive.toml"
+    scenario.write_text('name = "ghost-drive"\ndescription = "A fault on a drive that is not '
+                        'there."\nduration_s = 4.0\npowered_bearers = ["B1", "B2", "B3"]\n'
+                        '[[commands]]\ntime_s = 0.5\nangle_deg = 180.0\n'
+                        '[[faults]]\nkind = "cam_jam"\ndrive = "B9M1"\ntime_s = 1.0\n')
+    settled = _state(page)
+    page.set_input_files("#upload input[type=file]", str(scenario))
+    page.wait_for_function("document.querySelector('#status').innerText.includes('failed')")
+    assert "B9M1" in page.inner_text("#status")
+    assert _state(page) == settled
+    _choose(page, "#scenario", "single-bearer")
+    page.wait_for_function("document.querySelector('#status').innerText"
+                           ".startsWith('single-bearer: ')")
+    assert _state(page) != settled
 
     # the downloaded design file loads with load_design
     with page.expect_download() as download:

@@ -14,6 +14,7 @@ nothing runs), and :class:`switchtwin.web.twin.Twin` runs them (cached by conten
 from __future__ import annotations
 
 import base64
+import time
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -194,19 +195,25 @@ def _number(value: float | None) -> str:
     return f"{value:.3g}" if abs(value) < 10 else f"{value:.2f}"
 
 
+def _requirement_key(name: str) -> str:
+    return name.split(" (")[0] if name.endswith(")") and " (" in name else name
+
+
 def verdict_table(evaluation: Evaluation, pinned: Evaluation | None) -> list[Any]:
     header = ["requirement", "limit", "value", "verdict", "paper"]
     show_pin = pinned is not None and pinned.report is not None
     if show_pin:
         header.insert(3, "pinned")
     rows = [html.Tr([html.Th(h) for h in header])]
-    pinned_values = ({r.name: r for r in pinned.report.requirements} if show_pin else {})
+    # a requirement's name may name a drive ("peak motor current (B1M1)"): match on the rest
+    pinned_values = ({_requirement_key(r.name): r for r in pinned.report.requirements}
+                     if show_pin else {})
     for requirement in evaluation.report.requirements:
         cells = [html.Td(requirement.name), html.Td(requirement.limit),
                  html.Td(f"{_number(requirement.value)} {requirement.unit}".strip(),
                          className="value")]
         if show_pin:
-            old = pinned_values.get(requirement.name)
+            old = pinned_values.get(_requirement_key(requirement.name))
             cells.append(html.Td("-" if old is None else
                                  f"{_number(old.value)} {'pass' if old.passed else 'FAIL'}",
                                  className="pinned"))
@@ -217,13 +224,13 @@ def verdict_table(evaluation: Evaluation, pinned: Evaluation | None) -> list[Any
     return rows
 
 
-def _status(evaluation: Evaluation, scenario_name: str) -> str:
-    result = evaluation.run.result
-    attrs = result.attrs
-    return (f"{scenario_name}: ran in {1e3 * evaluation.run_s:.0f} ms (build and "
-            f"equilibrium, then {1e3 * evaluation.solver_s:.0f} ms integration on the "
-            f"{attrs.get('solver_path', '?')} path, {attrs.get('solver_methods', '')}); "
-            f"run {evaluation.key}")
+def _status(evaluation: Evaluation, scenario_name: str, cached: bool) -> str:
+    attrs = evaluation.run.result.attrs
+    how = ("already run" if cached else
+           f"built and ran in {1e3 * evaluation.run_s:.0f} ms, of which "
+           f"{1e3 * evaluation.solver_s:.0f} ms integration")
+    return (f"{scenario_name}: {how} ({attrs.get('solver_path', '?')} path, "
+            f"{attrs.get('solver_methods', '')}); run {evaluation.key}")
 
 
 # -- the app --------------------------------------------------------------------------
@@ -275,17 +282,37 @@ def create_app(design: str | Path = "repoint", twin: Twin | None = None) -> dash
         return fault
 
     def inputs_of(entries, choice, uploaded, fault) -> dict[str, Any]:
+        name = uploaded["name"] if choice == UPLOADED and uploaded else choice
+        if fault:
+            target = fault.get("bearer") or fault.get("drive") or ",".join(fault["drives"])
+            name += f" + {fault['kind']} of {target} at {fault['time_s']} s"
         return {"design": edited_design(entries),
                 "scenario": with_fault(chosen_scenario(choice, uploaded), fault),
-                "scenario_name": uploaded["name"] if choice == UPLOADED and uploaded
-                else choice}
+                "scenario_name": name}
 
-    @app.callback(Output("fault-target", "options"), Output("fault-target", "value"),
-                  Input("fault-kind", "value"), State("fault-target", "value"))
-    def fault_targets(kind: str, target: str | None):
-        options = _fault_targets(data, kind)
-        values = [o["value"] for o in options]
-        return options, target if target in values else values[0]
+    # In the browser: the fault's targets follow the bearer names in the form without a
+    # round trip (the run waits for this callback, as its output is one of the run's inputs).
+    app.clientside_callback(
+        """function(kind, values, target) {
+            const ids = dash_clientside.callback_context.inputs_list[1].map(e => e.id.name);
+            const bearers = [];
+            ids.forEach((name, i) => {
+                if (/^bearers\\[\\d+\\]\\.name$/.test(name) && typeof values[i] === 'string'
+                    && values[i].trim()) { bearers.push(values[i]); }
+            });
+            const options = [];
+            if (kind === 'power_loss') {
+                bearers.forEach(b => options.push(
+                    {label: 'bearer ' + b + ' (both drives)', value: 'bearer:' + b}));
+            }
+            bearers.forEach(b => [1, 2].forEach(side => options.push(
+                {label: 'drive ' + b + 'M' + side, value: 'drive:' + b + 'M' + side})));
+            const values_ = options.map(o => o.value);
+            return [options, values_.includes(target) ? target : values_[0]];
+        }""",
+        Output("fault-target", "options"), Output("fault-target", "value"),
+        Input("fault-kind", "value"), Input({"type": "field", "name": ALL}, "value"),
+        State("fault-target", "value"))
 
     @app.callback(Output("uploaded", "data"), Output("upload-message", "children"),
                   Output("scenario", "options"), Output("scenario", "value"),
@@ -330,6 +357,8 @@ def create_app(design: str | Path = "repoint", twin: Twin | None = None) -> dash
         keep = [no_update] * (len(time_graphs) + 1)
         fault = fault_table(kind, target, moment, parameter, factor, duration)
         inputs = inputs_of(entries, choice, uploaded, fault)
+        started = time.perf_counter()
+        cached = twin.cached(inputs["design"], inputs["scenario"])
         try:
             evaluation = twin.evaluate(inputs["design"], inputs["scenario"])
         except InputError as error:
@@ -358,9 +387,10 @@ def create_app(design: str | Path = "repoint", twin: Twin | None = None) -> dash
         graphs = [figures.time_figure(graph, evaluation.run, pinned_run)
                   for graph in time_graphs]
         shape = figures.shape_figure(evaluation.run, pinned_run)
-        status = _status(evaluation, inputs["scenario_name"])
+        status = _status(evaluation, inputs["scenario_name"], cached)
         if pinned_run is not None:
             status += f"; pinned run {pinned.key} drawn faintly"
+        status += f"; page update made in {1e3 * (time.perf_counter() - started):.0f} ms"
         return (field_errors, "", status, "status ok", verdict_table(evaluation, pinned),
                 evaluation.report.outcome, *graphs, shape, inputs)
 

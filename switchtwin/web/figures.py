@@ -15,8 +15,9 @@ import numpy as np
 from switchtwin.scenarios import ScenarioRun
 
 #: Time step of the plotted curves [s]: the result is sampled every 1 ms; plotting
-#: every 10 ms keeps each update small (12 s: 1200 points a curve).
-DISPLAY_STEP = 0.01
+#: every 20 ms keeps each update small (12 s: 600 points a curve) and still draws
+#: the current transients (about 1 s long) with 50 points a second.
+DISPLAY_STEP = 0.02
 #: One colour per bearer (cycled); the second drive or rail B is dashed.
 COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2",
            "#17becf")

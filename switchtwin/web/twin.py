@@ -103,6 +103,11 @@ class Twin:
             raise InputError(f"scenario: {error.field}", error.value, error.allowed) from None
         return checked, parsed
 
+    def cached(self, design: dict[str, Any], scenario: dict[str, Any]) -> bool:
+        """Whether the run of this content is in the cache."""
+        with self._lock:
+            return content_key(design, scenario) in self._cache
+
     def evaluate(self, design: dict[str, Any], scenario: dict[str, Any]) -> Evaluation:
         """Run ``scenario`` on ``design`` (or return the cached run of the same content).
 
