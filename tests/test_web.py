@@ -12,6 +12,7 @@ Playwright is missing; ``.ci/run`` installs Chromium so CI always runs it.
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import socket
 import statistics
@@ -256,7 +257,7 @@ def _wait_for_change(page, before: tuple[str, str], timeout: float = 15.0) -> fl
     return time.perf_counter() - start
 
 
-def test_the_page_in_a_browser(server, browser, tmp_path):
+def test_the_page_in_a_browser(browser, server, tmp_path):
     url, _ = server
     page = browser.new_page(viewport={"width": 1500, "height": 1000}, accept_downloads=True)
     errors: list[str] = []
@@ -268,17 +269,23 @@ def test_the_page_in_a_browser(server, browser, tmp_path):
     assert "lift at B2" in first[0]
 
     # an edit of B2's cam radius: the verdicts and the currents follow, each time
-    timings = []
-    for radius in ("57.0", "56.6", "57.4", "56.8", "57.2", "56.4", "57.0"):
+    timings, server = [], []
+    for radius in ("57.0", "56.6", "57.4", "56.8", "57.2", "56.4", "57.1", "56.7", "57.3"):
         before = _state(page)
         start = time.perf_counter()
         _edit(page, B2_RADIUS, radius)
         _wait_for_change(page, before)
         timings.append(time.perf_counter() - start)
-    median = statistics.median(timings)
-    print(f"\nweb app: edit of B2's cam radius to updated verdicts and plots: median "
-          f"{1e3 * median:.0f} ms over {len(timings)} edits (min {1e3 * min(timings):.0f}, "
-          f"max {1e3 * max(timings):.0f})")
+        status = page.inner_text("#status")
+        server.append([float(v) for v in re.findall(r"(\d+) ms", status)])
+    assert all(len(s) == 3 for s in server), server     # build+run, integration, page
+    run, integration, made = (statistics.median(column) for column in zip(*server,
+                                                                          strict=True))
+    print(f"\nweb app, {len(timings)} edits of B2's cam radius: edit to updated verdicts "
+          f"and plots in the browser, median {1e3 * statistics.median(timings):.0f} ms "
+          f"(min {1e3 * min(timings):.0f}, max {1e3 * max(timings):.0f}); on the server, "
+          f"medians: build and run {run:.0f} ms, of which integration {integration:.0f} ms; "
+          f"whole page update {made:.0f} ms")
     edited = _state(page)
     assert edited[0] != first[0] and edited[1] != first[1]
 
