@@ -137,6 +137,24 @@ def test_twin_rejects_before_running_and_reports_failed_runs(design_file):
     assert twin.evaluate(data, bundled_scenario("normal")) is ran      # cached by content
 
 
+def test_results_download_in_each_format(design_file, tmp_path):
+    data, _, _ = design_file
+    twin = Twin()
+    ran = twin.evaluate(data, bundled_scenario("normal"))
+    for suffix in ("csv", "nc", "mat"):
+        name, content = twin.result_file(data, bundled_scenario("normal"), suffix)
+        assert name == f"normal.{suffix}" and content
+        (tmp_path / name).write_bytes(content)
+    header = (tmp_path / "normal.csv").read_text().splitlines()[0]
+    assert header.startswith("time") and "B2M1.current [A]" in header
+    import xarray as xr
+
+    with xr.open_dataset(tmp_path / "normal.nc") as dataset:
+        assert dataset["current"].shape == ran.run.result["current"].shape
+    with pytest.raises(InputError):
+        twin.result_file(data, bundled_scenario("normal"), "xlsx")
+
+
 def test_cli_has_serve_and_keeps_its_commands():
     parser = build_parser()
     arguments = parser.parse_args(["serve"])
