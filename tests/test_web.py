@@ -385,11 +385,17 @@ def test_the_page_in_a_browser(browser, server, tmp_path):
     download.value.save_as(csv)
     assert csv.read_text().splitlines()[0].startswith("time")
 
-    # another tab has its own runs: it shows the design as loaded
-    other = browser.new_page()
+    # another tab has its own runs: it shows the design as loaded, and its edits do
+    # not reach this tab
+    mine = _state(page), page.inner_text("#status")
+    other = browser.new_page(viewport={"width": 1500, "height": 1000})
     other.goto(url)
     other.wait_for_function(f"({CURRENT_FINGERPRINT})() !== ''", timeout=60e3)
     assert _state(other) == first
+    _edit(other, "bearers[2].cam_radius_mm", "48.0")
+    _wait_for_change(other, first)
+    assert _state(other) != mine[0]
+    assert (_state(page), page.inner_text("#status")) == mine
     other.close()
     assert not errors, errors
     page.close()
