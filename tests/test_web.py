@@ -277,7 +277,7 @@ def _wait_for_change(page, before: tuple[str, str], timeout: float = 15.0) -> fl
 
 def test_the_page_in_a_browser(browser, server, tmp_path):
     url, _ = server
-    page = browser.new_page(viewport={"width": 1500, "height": 1000}, accept_downloads=True)
+    page = browser.new_page(viewport={"width": 1500, "height": 1280}, accept_downloads=True)
     errors: list[str] = []
     page.on("pageerror", lambda error: errors.append(str(error)))
     page.goto(url)
@@ -307,6 +307,13 @@ def test_the_page_in_a_browser(browser, server, tmp_path):
     edited = _state(page)
     assert edited[0] != first[0] and edited[1] != first[1]
 
+    # the play button animates the rails' shape in the page
+    shape_y = "() => JSON.stringify(document.querySelector('#shape .js-plotly-plot').data[0].y)"
+    still = page.evaluate(shape_y)
+    page.locator("#shape .updatemenu-button").first.click()
+    page.wait_for_function(f"(still) => ({shape_y})() !== still", arg=still, timeout=10e3)
+    page.locator("#shape .updatemenu-button").nth(1).click()
+
     # pin, edit, and the pinned run is drawn beneath
     page.click("#pin-button")
     page.wait_for_function("document.querySelector('#status').innerText.includes('pinned')")
@@ -315,7 +322,8 @@ def test_the_page_in_a_browser(browser, server, tmp_path):
     _wait_for_change(page, before)
     names = page.evaluate("""() => document.querySelector('#current .js-plotly-plot')
                              .data.map(t => t.name)""")
-    assert any(n.endswith("(pinned)") for n in names) and "B2M1" in names
+    assert "pinned run" in names and "B2M1" in names
+    assert len(names) == 2 * len([n for n in names if n != "pinned run"])
     assert "pinned" in page.inner_text("#verdicts")
     page.screenshot(path=str(ROOT / "docs" / "web_app.png"), full_page=False)
 

@@ -75,9 +75,13 @@ def time_figure(graph: str, run: ScenarioRun, pinned: ScenarioRun | None = None
             continue
         time = each.result.time
         stride = _stride(time)
-        for name, selection, colour, dash in _channels(each, signal):
+        for index, (name, selection, colour, dash) in enumerate(_channels(each, signal)):
             values = scale * each.result.signal(signal, **selection)
-            traces.append({"type": "scatter", "mode": "lines", "name": name + label,
+            traces.append({"type": "scatter", "mode": "lines",
+                           "name": "pinned run" if faint else name,
+                           "showlegend": not faint or index == 0,
+                           "hovertemplate": f"{name}{label}: %{{y:.4g}} {unit} at %{{x}} s"
+                                            "<extra></extra>",
                            "x": time[::stride].round(4).tolist(),
                            "y": values[::stride].round(5).tolist(),
                            "line": {"color": colour, "dash": dash, "width": 3 if faint else 1.6},
@@ -117,7 +121,8 @@ def shape_figure(run: ScenarioRun, pinned: ScenarioRun | None = None,
                     traces.append({
                         "type": "scatter", "mode": "lines+markers", "x": xs.round(4).tolist(),
                         "y": row.round(3).tolist(), "yaxis": axis, "xaxis": "x",
-                        "name": f"rail {rail}{label}", "showlegend": axis == "y",
+                        "name": "pinned run" if faint else f"rail {rail}",
+                        "showlegend": axis == "y" and (not faint or rail == "A"),
                         "marker": {"size": 3},
                         "line": {"color": COLOURS[0] if rail == "A" else COLOURS[1],
                                  "width": 3 if faint else 1.8,
@@ -125,7 +130,8 @@ def shape_figure(run: ScenarioRun, pinned: ScenarioRun | None = None,
                         "opacity": PINNED_OPACITY if faint else 1.0})
         return traces
 
-    start = int(np.argmin(np.abs(times - min(run.scenario.forward_end, times[-1]) * 0.95)))
+    # open on the frame of the highest lift, where both views show the throw under way
+    start = int(np.argmax(np.abs(vertical).max(axis=(1, 2))))
     frames = [{"name": f"{t:.2f}", "data": frame_traces(i)} for i, t in enumerate(times)]
     every = [lateral, vertical] + (list(pinned_profiles[2:]) if pinned_profiles else [])
     low_lat = min(float(v.min()) for v in every[::2])
@@ -162,7 +168,7 @@ def shape_figure(run: ScenarioRun, pinned: ScenarioRun | None = None,
                          "args": [[None], {"frame": {"duration": 0, "redraw": False},
                                            "mode": "immediate"}]}]}],
         "sliders": [{
-            "active": start, "x": 0.12, "len": 0.88, "y": -0.05, "yanchor": "top",
+            "active": start, "x": 0.16, "len": 0.84, "y": -0.05, "yanchor": "top",
             "currentvalue": {"prefix": "t = ", "suffix": " s", "font": {"size": 12}},
             "pad": {"t": 20}, "transition": {"duration": 0},
             "steps": [{"label": f"{t:.1f}", "method": "animate",
