@@ -290,16 +290,16 @@ def create_app(design: str | Path = "repoint", twin: Twin | None = None) -> dash
                 "scenario": with_fault(chosen_scenario(choice, uploaded), fault),
                 "scenario_name": name}
 
-    # In the browser: the fault's targets follow the bearer names in the form without a
-    # round trip (the run waits for this callback, as its output is one of the run's inputs).
+    # In the browser, after each run: the fault's targets follow the bearer names of the
+    # design that ran.  Downstream of the run, so an edit does not wait for it; the
+    # chosen target is left alone (no second run) unless its bearer was renamed.
     app.clientside_callback(
-        """function(kind, values, target) {
-            const ids = dash_clientside.callback_context.inputs_list[1].map(e => e.id.name);
-            const bearers = [];
-            ids.forEach((name, i) => {
-                if (/^bearers\\[\\d+\\]\\.name$/.test(name) && typeof values[i] === 'string'
-                    && values[i].trim()) { bearers.push(values[i]); }
-            });
+        """function(kind, current, target) {
+            const noUpdate = window.dash_clientside.no_update;
+            const triggered = window.dash_clientside.callback_context.triggered.map(
+                t => t.prop_id);
+            if (!current || !Array.isArray(current.design.bearers)) { return [noUpdate, noUpdate]; }
+            const bearers = current.design.bearers.map(b => b.name);
             const options = [];
             if (kind === 'power_loss') {
                 bearers.forEach(b => options.push(
@@ -307,11 +307,15 @@ def create_app(design: str | Path = "repoint", twin: Twin | None = None) -> dash
             }
             bearers.forEach(b => [1, 2].forEach(side => options.push(
                 {label: 'drive ' + b + 'M' + side, value: 'drive:' + b + 'M' + side})));
-            const values_ = options.map(o => o.value);
-            return [options, values_.includes(target) ? target : values_[0]];
+            const values = options.map(o => o.value);
+            const kept = values.includes(target);
+            if (kept && triggered.every(id => id.startsWith('current-inputs'))) {
+                return [options, noUpdate];
+            }
+            return [options, kept ? target : values[0]];
         }""",
         Output("fault-target", "options"), Output("fault-target", "value"),
-        Input("fault-kind", "value"), Input({"type": "field", "name": ALL}, "value"),
+        Input("fault-kind", "value"), Input("current-inputs", "data"),
         State("fault-target", "value"))
 
     @app.callback(Output("uploaded", "data"), Output("upload-message", "children"),

@@ -14,9 +14,10 @@ import numpy as np
 
 from switchtwin.scenarios import ScenarioRun
 
-#: Time step of the plotted curves [s]: the result is sampled every 1 ms; plotting
-#: every 20 ms keeps each update small (12 s: 600 points a curve) and still draws
-#: the current transients (about 1 s long) with 50 points a second.
+#: Time step of the plotted curves [s]: the result is sampled every 1 ms (an event
+#: time twice); the plots take it every 20 ms on a uniform grid (Plotly's x0 and dx,
+#: no time arrays), which keeps each update small (12 s: 600 points a curve) and
+#: still draws the current transients (about 1 s long) with 50 points a second.
 DISPLAY_STEP = 0.02
 #: One colour per bearer (cycled); the second drive or rail B is dashed.
 COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2",
@@ -37,11 +38,6 @@ def _layout(title: str, unit: str, x_title: str = "time [s]") -> dict[str, Any]:
             "xaxis": {"title": {"text": x_title}}, "yaxis": {"title": {"text": unit}},
             "legend": {"font": {"size": 10}}, "uirevision": "keep",
             "template": "plotly_white"}
-
-
-def _stride(time: np.ndarray) -> int:
-    step = float(np.median(np.diff(time))) if time.size > 1 else DISPLAY_STEP
-    return max(1, round(DISPLAY_STEP / step)) if step > 0 else 1
 
 
 def _channels(run: ScenarioRun, signal: str) -> list[tuple[str, dict[str, str], str, str]]:
@@ -74,7 +70,7 @@ def time_figure(graph: str, run: ScenarioRun, pinned: ScenarioRun | None = None
         if each is None:
             continue
         time = each.result.time
-        stride = _stride(time)
+        grid = np.arange(0, round((time[-1] - time[0]) / DISPLAY_STEP) + 1) * DISPLAY_STEP
         for index, (name, selection, colour, dash) in enumerate(_channels(each, signal)):
             values = scale * each.result.signal(signal, **selection)
             traces.append({"type": "scatter", "mode": "lines",
@@ -82,8 +78,8 @@ def time_figure(graph: str, run: ScenarioRun, pinned: ScenarioRun | None = None
                            "showlegend": not faint or index == 0,
                            "hovertemplate": f"{name}{label}: %{{y:.4g}} {unit} at %{{x}} s"
                                             "<extra></extra>",
-                           "x": time[::stride].round(4).tolist(),
-                           "y": values[::stride].round(5).tolist(),
+                           "x0": float(time[0]), "dx": DISPLAY_STEP,
+                           "y": np.interp(time[0] + grid, time, values).round(4).tolist(),
                            "line": {"color": colour, "dash": dash, "width": 3 if faint else 1.6},
                            "opacity": PINNED_OPACITY if faint else 1.0,
                            "legendgroup": "pinned" if faint else "run"})
@@ -110,12 +106,12 @@ def shape_figure(run: ScenarioRun, pinned: ScenarioRun | None = None,
 
     def frame_traces(index: int) -> list[dict[str, Any]]:
         traces = []
-        sets = [("", x, lateral[index], vertical[index], False)]
+        sets = [(x, lateral[index], vertical[index], False)]
         if pinned_profiles is not None:
             p_times, p_x, p_lateral, p_vertical = pinned_profiles
             near = int(np.argmin(np.abs(p_times - times[index])))
-            sets.insert(0, (" (pinned)", p_x, p_lateral[near], p_vertical[near], True))
-        for label, xs, lat, vert, faint in sets:
+            sets.insert(0, (p_x, p_lateral[near], p_vertical[near], True))
+        for xs, lat, vert, faint in sets:
             for axis, values in (("y", lat), ("y2", vert)):
                 for rail, row in zip(("A", "B"), values, strict=True):
                     traces.append({
