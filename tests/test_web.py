@@ -165,6 +165,21 @@ def test_cli_has_serve_and_keeps_its_commands():
         assert parser.parse_args([command]).command == command
 
 
+def test_serve_refuses_a_bad_design_in_one_line(tmp_path, capsys):
+    from switchtwin.cli import main
+
+    assert main(["serve", str(tmp_path / "missing.toml")]) == 2
+    assert "not found" in capsys.readouterr().err
+    data, _, text = read_design("repoint")
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace("cam_radius_mm = 56.2", "cam_radius_mm = -56.2"))
+    assert main(["serve", str(bad)]) == 2
+    error = capsys.readouterr().err.strip()
+    assert error.count("\n") == 0 and "bearers[1].cam_radius_mm" in error
+    assert main(["serve", "--port", "70000"]) == 2
+    assert "--port" in capsys.readouterr().err
+
+
 # -- the page in a browser ------------------------------------------------------------------
 
 def _free_port() -> int:
