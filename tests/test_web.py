@@ -170,7 +170,7 @@ def test_serve_refuses_a_bad_design_in_one_line(tmp_path, capsys):
 
     assert main(["serve", str(tmp_path / "missing.toml")]) == 2
     assert "not found" in capsys.readouterr().err
-    data, _, text = read_design("repoint")
+    _, _, text = read_design("repoint")
     bad = tmp_path / "bad.toml"
     bad.write_text(text.replace("cam_radius_mm = 56.2", "cam_radius_mm = -56.2"))
     assert main(["serve", str(bad)]) == 2
@@ -351,6 +351,17 @@ def test_the_page_in_a_browser(browser, server, tmp_path):
     assert "> 0 mm" in message.inner_text()
     page.wait_for_function("document.querySelector('#status').innerText.startsWith('Not run')")
     time.sleep(0.5)
+    assert _state(page) == settled
+
+    # a cam radius below the cam clearance: the validator names cam.clearance_mm, in a
+    # closed group, which opens to show it
+    cam_group = page.locator('details[id*="\\"cam\\""]')
+    assert cam_group.get_attribute("open") is None
+    _edit(page, B2_RADIUS, "0.4")
+    clearance = page.locator('[id*="field-error"][id*="cam.clearance_mm"]')
+    clearance.wait_for(state="visible")
+    assert "smaller than every cam radius" in clearance.inner_text()
+    assert cam_group.get_attribute("open") is not None
     assert _state(page) == settled
 
     # the page keeps working: a valid value runs again and clears the message

@@ -99,7 +99,8 @@ def _design_groups(data: dict[str, Any], fields: list[Field]) -> list[html.Detai
     groups: dict[str, list[Field]] = {}
     for field in fields:
         groups.setdefault(field.group, []).append(field)
-    return [html.Details(open=group.startswith(OPEN_GROUPS), className="group", children=[
+    return [html.Details(id={"type": "group", "name": group or "design"},
+                         open=group.startswith(OPEN_GROUPS), className="group", children=[
         html.Summary(group_title(data, group)), *[_field_row(f) for f in members]])
         for group, members in groups.items()]
 
@@ -241,6 +242,7 @@ def create_app(design: str | Path = "repoint", twin: Twin | None = None) -> dash
     fields = design_fields(data, file_notes(text))
     paths = {field.name: field.path for field in fields}
     kinds = {field.name: field.kind for field in fields}
+    groups_of = {field.name: field.group or "design" for field in fields}
     twin = twin or Twin()
     app = dash.Dash(__name__, title="switchtwin", serve_locally=True,
                     assets_folder=str(Path(__file__).with_name("assets")),
@@ -346,6 +348,7 @@ def create_app(design: str | Path = "repoint", twin: Twin | None = None) -> dash
         *[Output(graph, "figure") for graph in time_graphs],
         Output("shape", "figure"),
         Output("current-inputs", "data"),
+        Output({"type": "group", "name": ALL}, "open"),
         Input({"type": "field", "name": ALL}, "value"),
         Input("scenario", "value"), Input("uploaded", "data"),
         Input("fault-kind", "value"), Input("fault-target", "value"),
@@ -359,6 +362,8 @@ def create_app(design: str | Path = "repoint", twin: Twin | None = None) -> dash
         names = [entry["id"]["name"] for entry in entries]
         field_errors = [""] * len(names)
         keep = [no_update] * (len(time_graphs) + 1)
+        group_ids = [output["id"]["name"] for output in ctx.outputs_list[-1]]
+        groups_kept = [no_update] * len(group_ids)
         fault = fault_table(kind, target, moment, parameter, factor, duration)
         inputs = inputs_of(entries, choice, uploaded, fault)
         started = time.perf_counter()
@@ -368,19 +373,23 @@ def create_app(design: str | Path = "repoint", twin: Twin | None = None) -> dash
         except InputError as error:
             fault_error = ""
             where = error.field
+            opened = list(groups_kept)
             if where in names:
                 field_errors[names.index(where)] = str(error)
+                # the rejected field may be another one than the edited (a range that
+                # depends on other values): open its group so its message shows
+                opened[group_ids.index(groups_of[where])] = True
             elif fault and where.startswith("scenario: faults["):
                 index = len(inputs["scenario"]["faults"]) - 1
                 if where.startswith(f"scenario: faults[{index}]"):
                     fault_error = str(error)
             message = f"Not run: {error}. The plots show the last run."
             return (field_errors, fault_error, message, "status rejected", no_update,
-                    no_update, *keep, None)
+                    no_update, *keep, None, opened)
         if evaluation.run is None:
             message = f"{evaluation.failure}. The plots show the last run."
             return (field_errors, "", message, "status failed", no_update, no_update,
-                    *keep, inputs)
+                    *keep, inputs, groups_kept)
         pinned = None
         if pin:
             try:
@@ -396,7 +405,7 @@ def create_app(design: str | Path = "repoint", twin: Twin | None = None) -> dash
             status += f"; pinned run {pinned.key} drawn faintly"
         status += f"; page update made in {1e3 * (time.perf_counter() - started):.0f} ms"
         return (field_errors, "", status, "status ok", verdict_table(evaluation, pinned),
-                evaluation.report.outcome, *graphs, shape, inputs)
+                evaluation.report.outcome, *graphs, shape, inputs, groups_kept)
 
     @app.callback(Output("pin", "data"), Input("pin-button", "n_clicks"),
                   Input("unpin-button", "n_clicks"), State("current-inputs", "data"),
