@@ -40,6 +40,11 @@ from switchtwin.web.form import (
 from switchtwin.web.twin import Twin, bundled_scenario, with_fault
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def bundled_text(name: str) -> str:
+    return (ROOT / "switchtwin" / "scenarios_data" / f"{name}.toml").read_text()
+
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
                  "--no-first-run", "--disable-background-networking",
@@ -387,6 +392,16 @@ def test_the_page_in_a_browser(browser, server, tmp_path):
     _choose(page, "#fault-kind", "none")
     _wait_for_change(page, before)
     assert page.inner_text("#fault-error") == ""
+
+    # an uploaded scenario the validator rejects: its message at the upload, nothing runs
+    settled = _state(page)
+    rejected = tmp_path / "too-long.toml"
+    rejected.write_text(bundled_text("normal").replace("duration_s = 12.0", "duration_s = 1e9"))
+    page.set_input_files("#upload input[type=file]", str(rejected))
+    page.wait_for_function("document.querySelector('#upload-message').innerText"
+                           ".includes('duration_s')")
+    assert "too-long.toml" in page.inner_text("#upload-message")
+    assert _state(page) == settled
 
     # an uploaded scenario whose fault names a drive the design lacks: the run fails,
     # the page says why and keeps working

@@ -90,7 +90,8 @@ def _field_row(field: Field) -> html.Div:
     return html.Div(className="field", title=field.note or None, children=[
         html.Label(key, htmlFor=field.name, className="key"),
         _field_input(field),
-        html.Div(f"allowed: {field.allowed}", className="allowed"),
+        html.Div(f"allowed: {field.allowed}; in the file: {format_entry(field.value)}",
+                 className="allowed"),
         html.Div(id={"type": "field-error", "name": field.name}, className="error"),
     ])
 
