@@ -216,9 +216,12 @@ def verdict_table(evaluation: Evaluation, pinned: Evaluation | None) -> list[Any
                          className="value")]
         if show_pin:
             old = pinned_values.get(_requirement_key(requirement.name))
-            cells.append(html.Td("-" if old is None else
-                                 f"{_number(old.value)} {'pass' if old.passed else 'FAIL'}",
-                                 className="pinned"))
+            text = "-"
+            if old is not None:
+                where = old.name.removeprefix(_requirement_key(old.name)).strip()
+                where = f" {where}" if where and old.name != requirement.name else ""
+                text = f"{_number(old.value)}{where} {'pass' if old.passed else 'FAIL'}"
+            cells.append(html.Td(text, className="pinned"))
         cells.append(html.Td("pass" if requirement.passed else "FAIL",
                              className="pass" if requirement.passed else "fail"))
         cells.append(html.Td(_number(requirement.paper)))
