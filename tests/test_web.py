@@ -295,7 +295,7 @@ def _wait_for_change(page, before: tuple[str, str], timeout: float = 15.0) -> fl
     return time.perf_counter() - start
 
 
-def test_the_page_in_a_browser(browser, server, tmp_path):
+def test_the_page_in_a_browser(browser, server, tmp_path, capsys):
     url, _ = server
     page = browser.new_page(viewport={"width": 1500, "height": 1280}, accept_downloads=True)
     errors: list[str] = []
@@ -319,11 +319,12 @@ def test_the_page_in_a_browser(browser, server, tmp_path):
     assert all(len(s) == 3 for s in server), server     # build+run, integration, page
     run, integration, made = (statistics.median(column) for column in zip(*server,
                                                                           strict=True))
-    print(f"\nweb app, {len(timings)} edits of B2's cam radius: edit to updated verdicts "
-          f"and plots in the browser, median {1e3 * statistics.median(timings):.0f} ms "
-          f"(min {1e3 * min(timings):.0f}, max {1e3 * max(timings):.0f}); on the server, "
-          f"medians: build and run {run:.0f} ms, of which integration {integration:.0f} ms; "
-          f"whole page update {made:.0f} ms")
+    with capsys.disabled():     # a benchmark figure: printed in every run, -s or not
+        print(f"\nweb app, {len(timings)} edits of B2's cam radius: edit to updated verdicts "
+              f"and plots in the browser, median {1e3 * statistics.median(timings):.0f} ms "
+              f"(min {1e3 * min(timings):.0f}, max {1e3 * max(timings):.0f}); on the server, "
+              f"medians: build and run {run:.0f} ms, of which integration {integration:.0f} ms; "
+              f"whole page update {made:.0f} ms")
     edited = _state(page)
     assert edited[0] != first[0] and edited[1] != first[1]
 
