@@ -5,7 +5,8 @@ Debian's Chromium through Playwright (no browser of Playwright's own), changes
 B2's cam radius and checks that the verdicts and the current plot follow, that a
 rejected value is shown at its field and nothing runs, that the downloaded design
 loads, and prints the median time from an edit to the updated plots (a benchmark
-figure, not an assertion).  It is skipped, saying why, where Chromium or
+figure, not an assertion).  ``SWITCHTWIN_WEB_SCREENSHOT=docs/web_app.png`` makes it
+refresh the README's screenshot.  It is skipped, saying why, where Chromium or
 Playwright is missing; ``.ci/run`` installs Chromium so CI always runs it.
 """
 
@@ -50,6 +51,8 @@ CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic"
                  "--no-first-run", "--disable-background-networking",
                  "--disable-component-update", "--disable-sync"]
 B2_RADIUS = "bearers[1].cam_radius_mm"
+#: Set to a path (e.g. docs/web_app.png) to write the page's screenshot there.
+SCREENSHOT_VARIABLE = "SWITCHTWIN_WEB_SCREENSHOT"
 
 
 @pytest.fixture(scope="module")
@@ -346,7 +349,11 @@ def test_the_page_in_a_browser(browser, server, tmp_path, capsys):
     assert "pinned run" in names and "B2M1" in names
     assert len(names) == 2 * len([n for n in names if n != "pinned run"])
     assert "pinned" in page.inner_text("#verdicts")
-    page.screenshot(path=str(ROOT / "docs" / "web_app.png"), full_page=False)
+    # the README's picture: refreshed only when asked, so a test run leaves the tree clean
+    shot = Path(os.environ.get(SCREENSHOT_VARIABLE) or tmp_path / "web_app.png")
+    shot = shot if shot.is_absolute() else ROOT / shot
+    page.screenshot(path=str(shot), full_page=False)
+    assert shot.read_bytes()[:4] == b"\x89PNG"
 
     # a rejected value: its message at the field, and nothing runs
     settled = _state(page)
