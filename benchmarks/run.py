@@ -42,7 +42,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np
 
 from switchtwin.casestudy import report_scenario
-from switchtwin.design import Bearer, load_design
+from switchtwin.design import Bearer, default_drives, load_design
 from switchtwin.fast import FastSettings
 from switchtwin.scenarios import BUNDLED, load_scenario, run_scenario, scenario_system
 from switchtwin.simulate import SolverSettings
@@ -53,9 +53,9 @@ TIGHT = SolverSettings(path="reference", rtol=1e-7)
 
 
 def kernel_methods() -> tuple[str, ...]:
-    from switchtwin.fast import kernel
+    from switchtwin.fast import wmethod
 
-    return tuple(kernel.W_METHODS)
+    return tuple(wmethod.W_METHODS)
 
 
 def timed(function, repeats: int, warm_up: bool = True):
@@ -106,7 +106,8 @@ def with_bearers(design, count: int):
         x = float(rail.positions[rail.node_at(length - k * spacing)])
         shape = x**2 * (3 * length - x) / (2 * length**3)
         bearers.append(Bearer(f"B{k + 1}", x, tip.cam_radius * shape, 0.0))
-    return dataclasses.replace(design, bearers=tuple(bearers))
+    return dataclasses.replace(design, bearers=tuple(bearers),
+                               drives=default_drives(tuple(bearers)))
 
 
 def compile_times() -> dict[str, float]:
@@ -122,58 +123,45 @@ def compile_times() -> dict[str, float]:
     return times
 
 
-def kernel_profile(design) -> dict[str, float]:
-    """Microseconds per call of the kernel's parts at a mid-throw state."""
+def kernel_profile(design, scenario=None) -> dict[str, float]:
+    """Microseconds per call of the W-method's parts (right-hand side, local Jacobians,
+    factorisation, solve) at a mid-throw state, on the whole switch and its half."""
     from numba import njit
 
-    from switchtwin.fast import FastPath, kernel
+    from switchtwin import equations as eq
+    from switchtwin.fast import FastPath, wmethod
     from switchtwin.solve import integrate
 
-    normal = load_scenario("normal")
-    system = scenario_system(design, normal)
+    scenario = scenario or load_scenario("normal")
+    system = scenario_system(design, scenario)
     trajectory = integrate(system, system.equilibrium(), system.initial_mode(), 1.7, 1e-3,
                            rtol=1e-5, jacobian=system.jacobian)
-    x = trajectory.states[-1].copy()
     fast = FastPath(system)
-    packed, drifts = fast.pack_mode(system.initial_mode())
-    nb, nd, nm = system.layout.n_bearers, system.layout.n_drives, system.rail.n_modes
+    x = fast.symmetrise(trajectory.states[-1]) if fast.mirrored_design else \
+        trajectory.states[-1].copy()
+    mode, drifts = system.initial_mode().packed()
 
     @njit
-    def loop(part, count, x, omega2, damping, gravity, shapes, drive, cp, ctl, steps, mode,
-             drifts, half):
-        n = x.size
-        work = np.zeros((12, 16 * nb))
-        forces, torques, out, z = np.zeros((2, 2 * nb)), np.zeros(nd), np.zeros(n), np.zeros(n)
-        bj, dj = np.zeros((nb, 6, 12)), np.zeros((nd, 8, 9))
-        grad, pin = np.zeros((4, 8)), np.zeros((2, 4))
-        fac, flex = np.zeros(nm), np.zeros((2 * nb, 2 * nb))
-        dlu, dpiv, dw = np.zeros((nd, 8, 8)), np.zeros((nd, 8), dtype=np.int64), np.zeros((nd, 8))
-        pm, pn = np.zeros((nb, 4, 4)), np.zeros((nb, 4, 4))
-        pa, ppiv = np.zeros((1, 4 * nb, 4 * nb)), np.zeros((1, 4 * nb), dtype=np.int64)
-        sw = np.zeros((4, 8 * nd))
-        kernel.jacobian(1.7, x, shapes, drive, cp, ctl, steps, mode, drifts, work, bj, dj, grad,
-                        pin, half)
-        kernel.factor(1e-3, omega2, damping, shapes, bj, dj, fac, flex, dlu, dpiv, dw, pm, pn, pa,
-                      ppiv, half)
+    def loop(part, count, x, sw, mode, drifts, inputs, work, fw, half):
+        sw, work, fw = (wmethod._borrow_packed(sw), wmethod._borrow_work(work),
+                        wmethod._borrow_factors(fw))
+        out, z = np.zeros(x.size), np.zeros(x.size)
+        eq.local_jacobians(1.7, x, sw, mode, drifts, inputs, work, half)
+        wmethod.factor(1e-3, sw, work, fw, half)
         for _ in range(count):
             if part == 0:
-                kernel.rhs(1.7, x, out, omega2, damping, gravity, shapes, drive, cp, ctl, steps,
-                           mode, drifts, work, forces, torques, half)
+                eq.rhs(1.7, x, out, sw, mode, drifts, inputs, work, half)
             elif part == 1:
-                kernel.jacobian(1.7, x, shapes, drive, cp, ctl, steps, mode, drifts, work, bj,
-                                dj, grad, pin, half)
+                eq.local_jacobians(1.7, x, sw, mode, drifts, inputs, work, half)
             elif part == 2:
-                kernel.factor(1e-3, omega2, damping, shapes, bj, dj, fac, flex, dlu, dpiv, dw,
-                              pm, pn, pa, ppiv, half)
+                wmethod.factor(1e-3, sw, work, fw, half)
             else:
-                kernel.solve(1e-3, x, z, omega2, shapes, fac, flex, dlu, dpiv, dw, pm, pn, pa,
-                             ppiv, bj, sw, half)
+                wmethod.solve(1e-3, x, z, sw, work, fw, half)
         return out[0] + z[0]
 
-    arguments = (x, fast.omega2, fast.damping, fast.gravity, fast.shapes, fast.drive,
-                 fast.contact, fast.control, fast.steps, packed, drifts)
+    arguments = (x, fast.packed, mode, drifts, fast.inputs, fast.work, fast.factors)
     profile = {}
-    for half in (False, True):
+    for half in (False, True) if fast.mirrored_design else (False,):
         for part, name in enumerate(("rhs", "jacobian", "factor", "solve")):
             loop(part, 10, *arguments, half)
             count = 20000
@@ -183,8 +171,8 @@ def kernel_profile(design) -> dict[str, float]:
                 loop(part, count, *arguments, half)
                 walls.append((time.perf_counter() - start) / count * 1e6)
             profile[f"{name}{'_half' if half else ''}_us"] = statistics.median(walls)
-    run = run_scenario(design, normal, FAST, system=system)
-    profile["normal_limiting_states"] = run.result.attrs["solver_limiting_states"]
+    run = run_scenario(design, scenario, FAST, system=system)
+    profile["limiting_states"] = run.result.attrs["solver_limiting_states"]
     return profile
 
 
@@ -303,7 +291,7 @@ def main(argv: list[str]) -> int:
         print(f"  N = {count:4d}: set-up {setup:6.2f} s, integration {1e3 * run:6.1f} ms, "
               f"{system.rail.n_modes} modes per rail, {steps:.0f} steps")
     output["scaling"]["bearers"] = {}
-    for count in (3, 6, 12):
+    for count in (3, 6, 12) if arguments.quick else (3, 6, 12, 24):
         # Every bearer powered (an unpowered one would switch the default method).
         many = with_bearers(design, count)
         powered = dataclasses.replace(forward, powered_bearers=tuple(b.name
@@ -321,7 +309,24 @@ def main(argv: list[str]) -> int:
             print(f"  bearers {count:2d}, {method:8s}: integration {1e3 * wall:6.1f} ms, "
                   f"{attempts:.0f} step attempts, {1e6 * wall / attempts:.1f} us per attempt, "
                   f"{system.n_states} states")
+        entry["parts_us"] = kernel_profile(many, powered)
+        print("    per call [us]: " + ", ".join(f"{k} {v:.2f}" for k, v in entry["parts_us"].items()
+                                                if k.endswith("_us")))
         output["scaling"]["bearers"][count] = entry
+    counts = sorted(output["scaling"]["bearers"])
+    first, last = counts[0], counts[-1]
+    exponents = {}
+    for key in [k for k in output["scaling"]["bearers"][first]["parts_us"] if k.endswith("_us")]:
+        ratio = (output["scaling"]["bearers"][last]["parts_us"][key]
+                 / output["scaling"]["bearers"][first]["parts_us"][key])
+        exponents[key] = float(np.log(ratio) / np.log(last / first))
+    for method in kernel_methods():
+        per = [output["scaling"]["bearers"][c][method]["per_attempt_us"] for c in (first, last)]
+        exponents[f"{method}_per_attempt"] = float(np.log(per[1] / per[0]) / np.log(last / first))
+        exponents[f"{method}_per_bearer_ratio"] = (per[1] / last) / (per[0] / first)
+    output["scaling"]["bearer_exponents"] = exponents
+    print(f"  growth {first} -> {last} bearers, exponent of each part (1 = linear): "
+          + ", ".join(f"{k} {v:.2f}" for k, v in exponents.items()))
     output["scaling"]["simulated_time"] = {}
     for trips in (1, 2, 4):
         # Round trips of 6 s each: 0 -> 180 deg at 6k + 1 s, back at 6k + 4 s.
@@ -353,7 +358,7 @@ def main(argv: list[str]) -> int:
         f"{k[:-3]} {v:.2f}" for k, v in output["profile"].items() if k.endswith("_us")))
     print(f"normal: {output['profile']['normal_us_per_step']:.1f} us per accepted step, "
           f"{output['profile']['normal_us_per_attempt']:.1f} us per attempt; steps limited "
-          f"by {output['profile']['normal_limiting_states']}")
+          f"by {output['profile']['limiting_states']}")
     out.write_text(json.dumps(output, indent=2, default=float))
     print(f"written: {out}")
     return 0

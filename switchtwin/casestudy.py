@@ -23,8 +23,15 @@ from switchtwin.control.margins import (
 )
 from switchtwin.design import Design
 from switchtwin.metrics import Requirement, ThrowMetrics, check_requirements, throw_metrics
+from switchtwin.rail import PointForce
 from switchtwin.reference import paper_tables
-from switchtwin.scenarios import Scenario, ScenarioRun, load_scenario, run_scenario
+from switchtwin.scenarios import (
+    PaperFigures,
+    Scenario,
+    ScenarioRun,
+    load_scenario,
+    run_scenario,
+)
 from switchtwin.simulate import SolverSettings
 
 #: Relative difference beyond which the report must name the model difference [-].
@@ -96,16 +103,53 @@ def _relative(ours: float, paper: float) -> float:
 TIMING_NOTE = ("the paper gives no gains: our settling is set mostly by the command shaping "
                "we chose ({duration:g} s sigmoid) and the speed feedforward that removes the "
                "tracking lag; the paper's loop, without feedforward, trails its command")
-CURRENT_NOTE = ("our cam radii (66.6 / 56.2 / 47.2 mm) do not match the rail's lateral bending "
-                "shape, so the slot walls of the three bearers fight laterally (kN forces) and "
-                "B2's motors hold the rail back; the paper's lateral coupling is not known")
 FAILURE_NOTE = ("a failed drive here resists only by gearhead friction (and, in the brake run, "
                 "a holding brake that the slot forces can overcome): the slot drags its cam "
                 "along as a strut, so the healthy motors carry little extra (MODEL.md); the "
                 "paper's failed cam seems to stop and load the others")
 
 
-def _comparisons(scenario: Scenario, metrics: ThrowMetrics, duration: float
+def lateral_fit(design: Design) -> list[tuple[str, float, float]]:
+    """Each bearer's cam throw against the rail's own lateral shape through the first
+    bearer's throw (the FE rail's static deflection under a lateral force there, no
+    self-weight, which does not load the rail laterally): (bearer, cam throw, shape
+    throw) [m], on the first rail."""
+    rail_design = design.rails[0].rail
+    rail = rail_design.build()
+    first = design.bearers[0]
+    deflection = rail.static([PointForce(x=first.position, lateral=1.0)], self_weight=False)
+    tip = float(np.interp(first.position, rail.positions, deflection.lateral))
+    return [(b.name, 2 * b.cam_radius, 2 * first.cam_radius * float(
+        np.interp(b.position, rail.positions, deflection.lateral)) / tip)
+        for b in design.bearers if design.rails[0].name in b.rails]
+
+
+def _current_note(run: ScenarioRun) -> str:
+    """Why the peak current differs from the paper's, from the run: the cams' fit to the
+    rail's lateral shape and the lateral forces their slots lock in at the end of the
+    throw."""
+    design, result = run.design, run.result
+    window = result.time <= run.scenario.forward_end
+    fits = lateral_fit(design)
+    locked = {b.name: sum(float(result.signal("pin_force_lateral", drive=d.name)[window][-1])
+                          for d in design.drives if d.bearer == b.name)
+              for b in design.bearers}
+    worst = max(abs(cam - shape) for _, cam, shape in fits)
+    text = (" / ".join(f"{1e3 * cam:.1f}" for _, cam, _ in fits) + " mm of cam throw at "
+            + "/".join(name for name, _, _ in fits) + " against "
+            + " / ".join(f"{1e3 * shape:.1f}" for _, _, shape in fits)
+            + " mm of the rail's own lateral shape through the first throw")
+    forces = ", ".join(f"{name} {force / 1e3:+.2f} kN" for name, force in locked.items())
+    if worst > 1e-3:
+        return (f"the cams do not fit the rail laterally ({text}), so at the end of the throw "
+                f"the slot walls lock in lateral pin forces ({forces}) that the motors carry; "
+                f"the paper's lateral coupling is not known")
+    return (f"the cams fit the rail laterally ({text}; locked-in lateral forces {forces}); "
+            f"the rest is the drives' and the controller's, which the paper does not give")
+
+
+def _comparisons(scenario: Scenario, metrics: ThrowMetrics, duration: float,
+                 run: ScenarioRun | None = None
                  ) -> list[tuple[str, float, float | None, str]]:
     rows = []
     paper = scenario.paper
@@ -122,12 +166,12 @@ def _comparisons(scenario: Scenario, metrics: ThrowMetrics, duration: float
         peak = metrics.peak_current[paper.peak_current_drive]
         note = ""
         if abs(_relative(peak, paper.peak_current)) > EXPLAIN_ABOVE:
-            note = FAILURE_NOTE if scenario.faults else CURRENT_NOTE
+            note = (FAILURE_NOTE if scenario.faults or run is None else _current_note(run))
         rows.append((f"peak current {paper.peak_current_drive} [A]", peak,
                      paper.peak_current, note))
     openings = paper_tables()["openings_mm"]
     for bearer, key in (("B2", "bearer2_lift"), ("B3", "bearer3_lift")):
-        if bearer in metrics.lift:
+        if bearer in metrics.lift and run is not None and paper_topology(run.design):
             rows.append((f"lift at {bearer} [mm]", 1e3 * metrics.lift[bearer], openings[key],
                          ""))
     return rows
@@ -212,25 +256,35 @@ def _failed_note(run: ScenarioRun) -> str:
     return f". Failed drives ({resistance}): " + "; ".join(parts)
 
 
+def paper_topology(design: Design) -> bool:
+    """Whether the design has the source paper's topology (bearers B1-B3 on two rails, two
+    drives each), so that the paper's figures compare with it."""
+    return ([b.name for b in design.bearers] == ["B1", "B2", "B3"]
+            and len(design.rails) == 2 and len(design.drives) == 6)
+
+
 def report_scenario(run: ScenarioRun, margins: Margins | None = None) -> ScenarioReport:
     """Metrics, requirements and paper comparison of one run."""
     scenario, design = run.scenario, run.design
     command_time, target = scenario.commands[0]
     failing = _dead(design, scenario.faults)
     powered = [d.name for d in design.drives
-               if d.bearer in scenario.powered_bearers and d.name not in failing]
+               if d.bearer in scenario.powered(design) and d.name not in failing]
     metrics = throw_metrics(run.result, command_time, scenario.forward_end, 0.0, target,
                             powered)
     tables = paper_tables()
+    if not paper_topology(design):        # the paper's figures are for its three bearers
+        scenario = replace(scenario, paper=PaperFigures())
     paper = {"settling": scenario.paper.settling, "peak_current": scenario.paper.peak_current}
-    if scenario.name == "normal":
+    if scenario.name == "normal" and paper_topology(design):
         table6 = {row[0]: row for row in tables["table6_controllers"]["rows"]}
         paper.update(rise_time=table6["C_final"][1],
                      gain_margin=tables["table6_controllers"]["gain_margin_db_final"],
                      phase_margin=tables["table6_controllers"]["phase_margin_deg_final"])
     openings = tables["openings_mm"]
-    paper.update(lift_B2=openings["bearer2_lift"], lift_B3=openings["bearer3_lift"],
-                 throw=openings["bearer1_throw"])
+    if paper_topology(design):
+        paper.update(lift_B2=openings["bearer2_lift"], lift_B3=openings["bearer3_lift"],
+                     throw=openings["bearer1_throw"])
     requirements = check_requirements(
         metrics, tables["requirements"], {b.name: b.required_clearance for b in design.bearers},
         {b.name: 2 * b.cam_radius for b in design.bearers},
@@ -238,8 +292,8 @@ def report_scenario(run: ScenarioRun, margins: Margins | None = None) -> Scenari
     duration = design.controller(run.controller).command_duration
     completed, outcome = _outcome(run, metrics)
     outcome += _failed_note(run)
-    return ScenarioReport(run, metrics, requirements, _comparisons(scenario, metrics, duration),
-                          completed, outcome)
+    return ScenarioReport(run, metrics, requirements,
+                          _comparisons(scenario, metrics, duration, run), completed, outcome)
 
 
 def margin_report(design: Design, sweep: bool = True, drive: str | None = None,
@@ -278,7 +332,8 @@ def controller_rows(design: Design, settings: SolverSettings) -> list[Controller
         drive = design.drive_names[0]
         rows.append(ControllerRow(name, step.step[drive].rise_time, step.step[drive].settling_time,
                                   step.peak_current[drive],
-                                  paper.get("C_final" if name == "final" else name),
+                                  paper.get("C_final" if name == "final" else name)
+                                  if paper_topology(design) else None,
                                   run.result.time, run.result.signal("cam_angle", drive=drive),
                                   run.result.signal("current", drive=drive)))
     return rows

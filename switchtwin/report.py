@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from switchtwin.reference import paper_tables
 from switchtwin.validation import ValidationReport
 
 
@@ -142,7 +143,9 @@ def render_case_study(study) -> str:
             rows.append(["nonlinear sweep", _format(m.sweep.gain_margin_db),
                          _format(m.sweep.phase_crossover, 1), _format(m.sweep.phase_margin_deg),
                          _format(m.sweep.gain_crossover, 3)])
-        rows.append(["paper (final)", "38.8", "-", "88.6", "-"])
+        table6 = paper_tables()["table6_controllers"]
+        rows.append(["paper (final)", f"{table6['gain_margin_db_final']:g}", "-",
+                     f"{table6['phase_margin_deg_final']:g}", "-"])
         lines += _table(["route", "GM dB", "w_pc rad/s", "PM deg", "w_gc rad/s"], rows)
         lines.append("")
     for report in study.scenarios + ([study.brake_failure] if study.brake_failure else []):
@@ -172,15 +175,21 @@ def render_case_study(study) -> str:
         lines += _table(["drive", "normal", "failure, friction only", "failure, brake"], rows)
         lines.append("")
     if study.controllers:
-        lines.append("Controllers (paper Table 6), B1M1 on the 0 -> 180 deg throw:")
+        first = study.design.drive_names[0]
+        lines.append(f"Controllers (paper Table 6), {first} on the 0 -> 180 deg throw:")
         rows = [[r.name, _format(r.rise_time), _format(r.settling_time), _format(r.peak_current),
                  "-" if r.paper is None else f"{r.paper[0]:g} / {r.paper[1]:g} / {r.paper[2]:g}"]
                 for r in study.controllers]
         lines += _table(["controller", "rise s", "settling s", "peak A",
                          "paper rise / settling / peak"], rows)
-        lines.append("  Our faster controllers stay far below the paper's 16.5-18.4 A: the "
-                     "speed feedforward supplies the move's speed, so the loops do not need "
-                     "large errors (and currents) to make it.")
+        faster = [r for r in study.controllers if r.paper is not None and r.name != "final"]
+        if faster and all(r.peak_current < r.paper[2] for r in faster):
+            papers = sorted(r.paper[2] for r in faster)
+            ours = sorted(r.peak_current for r in faster)
+            lines.append(f"  Our faster controllers peak at {ours[0]:.1f}-{ours[-1]:.1f} A, "
+                         f"below the paper's {papers[0]:g}-{papers[-1]:g} A: the speed "
+                         f"feedforward supplies the move's speed, so the loops do not need "
+                         f"large errors (and currents) to make it.")
         lines.append("")
     verdict = "ALL REQUIREMENTS PASS" if study.passed else "SOME REQUIREMENTS FAIL"
     lines.append(f"{verdict} in: {', '.join(s.run.scenario.name for s in study.scenarios)}")
@@ -213,7 +222,10 @@ def case_study_to_dict(study) -> dict[str, Any]:
         data["margins"] = {"drive": study.margins.drive, "angle_deg": study.margins.angle_deg,
                            "linear": margins(study.margins.linear),
                            "sweep": margins(study.margins.sweep),
-                           "paper": {"gain_margin_db": 38.8, "phase_margin_deg": 88.6},
+                           "paper": {"gain_margin_db":
+                                     paper_tables()["table6_controllers"]["gain_margin_db_final"],
+                                     "phase_margin_deg":
+                                     paper_tables()["table6_controllers"]["phase_margin_deg_final"]},
                            "sweep_points": [{"omega": w, "sweep_db": 20 * math.log10(abs(a)),
                                              "sweep_deg": math.degrees(np.angle(a)),
                                              "linear_db": 20 * math.log10(abs(b)),

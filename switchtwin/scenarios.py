@@ -2,7 +2,7 @@
 
 A scenario file (TOML) holds:
 
-    name, description, duration_s, powered_bearers = ["B1", ...]
+    name, description, duration_s, powered_bearers = ["B1", ...] or "all"
     controller = "final"            (optional: a [control.NAME] of the design)
     brake = true | false            (optional: override the design's brake)
     [[commands]]  time_s, angle_deg           cam-angle steps, shaped by the controller
@@ -12,7 +12,8 @@ A scenario file (TOML) holds:
                                   time_s, factor, duration_s
     [paper]       settling_s, peak_current_A, peak_current_drive   (optional)
 
-Bearers not in ``powered_bearers`` have no power from t = 0.  Scenarios
+Bearers not in ``powered_bearers`` have no power from t = 0 ("all": every bearer of
+the design it runs on).  Scenarios
 describe; they do not integrate (see :func:`run_scenario`).
 """
 
@@ -63,13 +64,20 @@ class Scenario:
     brake: bool | None = None
     paper: PaperFigures = PaperFigures()
 
-    def all_faults(self, design: Design) -> list[Fault]:
-        """The scenario's faults, with unpowered bearers as power losses at t = 0."""
+    def powered(self, design: Design) -> tuple[str, ...]:
+        """The bearers of ``design`` that have power from t = 0."""
         names = [b.name for b in design.bearers]
+        if self.powered_bearers == ("all",):
+            return tuple(names)
         for bearer in self.powered_bearers:
             if bearer not in names:
                 raise InputError("scenario.powered_bearers", bearer, f"names from {names}")
-        dead = tuple(d.name for d in design.drives if d.bearer not in self.powered_bearers)
+        return self.powered_bearers
+
+    def all_faults(self, design: Design) -> list[Fault]:
+        """The scenario's faults, with unpowered bearers as power losses at t = 0."""
+        powered = self.powered(design)
+        dead = tuple(d.name for d in design.drives if d.bearer not in powered)
         return ([PowerLoss(dead, 0.0)] if dead else []) + list(self.faults)
 
     @property
@@ -120,8 +128,10 @@ def parse_scenario(data: dict[str, Any], source: str = "<dict>") -> Scenario:
     if duration > MAX_DURATION:
         raise InputError("duration_s", duration, f"<= {MAX_DURATION:g} s")
     powered = top.take("powered_bearers")
+    if powered == "all":
+        powered = ["all"]
     if not isinstance(powered, list) or not all(isinstance(b, str) for b in powered):
-        raise InputError("powered_bearers", powered, "a list of bearer names")
+        raise InputError("powered_bearers", powered, 'a list of bearer names, or "all"')
     entries = top.take("commands")
     if not isinstance(entries, list) or not entries:
         raise InputError("commands", entries, "a non-empty list of [[commands]] tables")
