@@ -8,7 +8,7 @@ import control
 import numpy as np
 import pytest
 
-from switchtwin.control.command import SigmoidCommand, smootherstep
+from switchtwin.control.command import SigmoidCommand
 from switchtwin.control.margins import linearise_loop, loop_response, sweep_response
 from switchtwin.control.tuning import PRESETS, tune_cascade
 from switchtwin.design import load_design
@@ -70,7 +70,11 @@ def test_sigmoid_command_shape_and_rate() -> None:
     rates = np.array([command.rate(x) for x in t])
     np.testing.assert_allclose(rates, numeric, atol=2e-3 * rates.max())
     assert rates.max() == pytest.approx(1.875 * np.pi / 1.6, rel=1e-3)
-    assert smootherstep(np.array([-1.0, 0.0, 1.0, 2.0])).tolist() == [0.0, 0.0, 1.0, 1.0]
+    # S(s) = 6 s^5 - 15 s^4 + 10 s^3, held at 0 before the step and at 1 after it.
+    values = command(np.array([0.0, 1.0, 2.6, 3.0]))
+    np.testing.assert_allclose(values, [0.0, 0.0, np.pi, np.pi], atol=1e-15)
+    s = 0.3
+    assert command(1.0 + 1.6 * s) == pytest.approx(np.pi * (6 * s**5 - 15 * s**4 + 10 * s**3))
     with pytest.raises(ValueError, match="steps"):
         SigmoidCommand(((1.0, 1.0), (1.5, 0.0)), duration=1.0)
 

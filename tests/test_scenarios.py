@@ -254,10 +254,10 @@ def test_a_users_own_design_runs_end_to_end(tmp_path: Path) -> None:
     path.write_text(text)
     design = load_design(path)
     assert [b.name for b in design.bearers] == ["B1", "B2"] and design.rail.n_elements == 22
-    with pytest.raises(InputError, match="powered_bearers"):      # the scenario names B3
-        run_scenario(design, forward("normal", duration=3.5), SETTINGS)
-    run = run_scenario(design, forward("normal", duration=3.5, powered_bearers=("B1", "B2")),
-                       SETTINGS)
+    with pytest.raises(InputError, match="powered_bearers"):      # a scenario naming B3
+        run_scenario(design, forward("normal", duration=3.5,
+                                     powered_bearers=("B1", "B2", "B3")), SETTINGS)
+    run = run_scenario(design, forward("normal", duration=3.5), SETTINGS)   # "all" bearers
     assert run.result.drives == ["B1M1", "B1M2", "B2M1", "B2M2"]
     assert np.abs(run.result["voltage"].to_numpy()).max() <= 96.0
     report = report_scenario(run)

@@ -21,12 +21,6 @@ from numpy.typing import ArrayLike, NDArray
 from switchtwin.errors import InputError, require_finite, require_positive
 
 
-def smootherstep(s: ArrayLike) -> NDArray:
-    """S(s) = 6 s^5 - 15 s^4 + 10 s^3 on [0, 1], 0 below, 1 above."""
-    s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
-    return s * s * s * (s * (6.0 * s - 15.0) + 10.0)
-
-
 @dataclass(frozen=True)
 class SigmoidCommand:
     """Cam-angle command [rad]: ``steps`` of (time [s], angle [rad]) from ``initial``."""

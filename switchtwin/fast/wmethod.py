@@ -135,6 +135,7 @@ class Factors(NamedTuple):
     stage: np.ndarray        # (N,) a stage's right-hand side
     y_new: np.ndarray        # (N,) the step's solution
     f_t: np.ndarray          # (N,) df/dt
+    flex_mu: np.ndarray      # (2,) the mu and half flag ``flex`` was last made for
 
 
 def factors_for(sw: eq.Packed, n_states: int) -> Factors:
@@ -148,7 +149,7 @@ def factors_for(sw: eq.Packed, n_states: int) -> Factors:
                    np.zeros(n_states), np.zeros(n_states),
                    np.zeros((max(m[0].shape[0] for m in W_METHODS.values()), n_states)),
                    np.zeros(n_states), np.zeros(n_states), np.zeros(n_states),
-                   np.zeros(n_states))
+                   np.zeros(n_states), np.full(2, -1.0))
 
 
 @njit(cache=True, error_model="numpy", fastmath=LINEAR_ALGEBRA_FASTMATH, inline="always")
@@ -222,8 +223,14 @@ def factor(mu, sw, work, fw, half):
     con_jac, unit_jac = work.con_jac, work.unit_jac
     size = port_system_index(sw, system, half)
     unit_n = 8 if sw_cascade else 5
-    # Rails: modal gains and the one-step port flexibility G = mu^2 Phi diag(fac) Phi^T.
+    # Rails: modal gains and the one-step port flexibility G = mu^2 Phi diag(fac) Phi^T,
+    # which depend on mu alone: kept while the step size is (the step controller keeps h
+    # when it would grow by less than 20 %).
+    same_mu = fw.flex_mu[0] == mu and fw.flex_mu[1] == (1.0 if half else 0.0)
+    fw.flex_mu[0], fw.flex_mu[1] = mu, 1.0 if half else 0.0
     for r in range(rail_modes.shape[0]):
+        if same_mu:
+            break
         if half and not rail_active[r]:
             continue
         first, count = rail_modes[r, 0], rail_modes[r, 1]
@@ -480,7 +487,7 @@ def _borrow_factors(fw):
                    borrowed(fw.system), borrowed(fw.u0), borrowed(fw.v0), borrowed(fw.force),
                    borrowed(fw.rhs_s), borrowed(fw.y0), borrowed(fw.f0), borrowed(fw.f1),
                    borrowed(fw.ks), borrowed(fw.estimate), borrowed(fw.stage),
-                   borrowed(fw.y_new), borrowed(fw.f_t))
+                   borrowed(fw.y_new), borrowed(fw.f_t), borrowed(fw.flex_mu))
 
 
 # -- the integrator -------------------------------------------------------------------------
