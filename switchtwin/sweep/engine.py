@@ -1,0 +1,235 @@
+"""Running a sweep's points: on a Dask cluster (local or existing) or in this process.
+
+Without a scheduler address, a ``LocalCluster`` with one single-threaded worker process
+per core is started (and stopped at the end); ``scheduler="tcp://HOST:PORT"`` runs on an
+existing cluster (``dask scheduler`` and ``dask worker ADDRESS --nthreads 1`` with
+switchtwin installed on each worker); ``workers=0`` runs every point here, serially.
+
+Points go out a few per worker at a time; rows come back as points complete and are
+flushed to new Parquet parts (:mod:`switchtwin.sweep.store`) every ``flush_seconds``,
+so stopping a sweep (Ctrl-C, SIGTERM, a killed worker or driver) loses only the points
+in flight and the rows not yet flushed.  A rerun skips the keys already stored.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import signal
+import sys
+import time
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from switchtwin.sweep.evaluate import Task, evaluate, run_key
+from switchtwin.sweep.spec import Point
+from switchtwin.sweep.store import SERIES, done_keys, write_part
+
+
+@dataclass
+class SweepOutcome:
+    """What a run of a sweep did."""
+
+    out: Path
+    points: int                 # points in the sweep
+    done_before: int            # points already stored when it started
+    ran: int = 0                # points completed by this run
+    failed: int = 0             # of those, points with a failed row
+    interrupted: bool = False
+    in_flight_lost: int = 0     # points running when it was stopped
+    lost: int = 0               # points whose worker died (Dask gave up on them)
+    wall_s: float = 0.0
+    workers: int = 0
+    parts: list[Path] = field(default_factory=list)
+
+    @property
+    def done(self) -> int:
+        """Points stored now."""
+        return self.done_before + self.ran
+
+
+def plan(points: Iterable[Point], out: str | Path, metrics: tuple[str, ...] = ("*",),
+         series: bool = False, settings: Any = None, retry_failed: bool = False
+         ) -> tuple[list[Task], int, int]:
+    """The tasks still to run (each point's scenarios not stored yet), the number of
+    points and the number already done."""
+    stored = done_keys(out, include_failed=not retry_failed)
+    series_folder = str(Path(out) / SERIES) if series else None
+    tasks, total, done = [], 0, 0
+    for point in points:
+        total += 1
+        runs = tuple((s.name, s.data, run_key(point.design, s.data, settings))
+                     for s in point.scenarios)
+        missing = tuple(run for run in runs if run[2] not in stored)
+        if not missing:
+            done += 1
+            continue
+        tasks.append(Task(point.index, point.inputs, point.design, point.design_source,
+                          missing, metrics, series_folder, settings))
+    return tasks, total, done
+
+
+class _Stop(KeyboardInterrupt):
+    """SIGTERM, turned into an interrupt so the rows in hand are flushed."""
+
+
+@contextlib.contextmanager
+def _terminate_as_interrupt() -> Iterator[None]:
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        raise _Stop()
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+@contextlib.contextmanager
+def dask_client(scheduler: str | None = None, workers: int | None = None) -> Iterator[Any]:
+    """A Dask client: on ``scheduler``, or on a new LocalCluster of ``workers``
+    single-threaded worker processes (default: one per core), closed afterwards."""
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        client = Client(scheduler, timeout="30s")
+        try:
+            client.wait_for_workers(1, timeout=60)
+            yield client
+        finally:
+            client.close()
+        return
+    count = workers or os.cpu_count() or 1
+    cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=logging.ERROR)
+    client = Client(cluster)
+    try:
+        yield client
+    finally:
+        client.close()
+        cluster.close()
+
+
+def worker_count(client: Any) -> int:
+    """Threads of the cluster behind ``client`` (one point each at a time)."""
+    workers = client.scheduler_info()["workers"].values()
+    return max(1, sum(int(w.get("nthreads", 1)) for w in workers))
+
+
+def run_tasks(tasks: list[Task], out: str | Path, total: int, done_before: int = 0,
+              scheduler: str | None = None, workers: int | None = None,
+              progress: bool = True, flush_seconds: float = 1.0,
+              client: Any = None, on_rows: Callable[[list[dict[str, Any]]], None] | None = None
+              ) -> SweepOutcome:
+    """Run ``tasks`` and store their rows in ``out`` (module docstring).
+
+    ``client`` runs on an open Dask client (and leaves it open); otherwise ``workers =
+    0`` runs here, else on ``scheduler`` or a LocalCluster.  ``on_rows`` sees each
+    point's rows as they come."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    outcome = SweepOutcome(out, total, done_before)
+    start = time.perf_counter()
+    buffer: list[dict[str, Any]] = []
+    last_flush = time.perf_counter()
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, initial=done_before, unit="pt", disable=not progress,
+               file=sys.stderr, dynamic_ncols=True, smoothing=0.1)
+
+    def flush() -> None:
+        nonlocal buffer, last_flush
+        part = write_part(out, buffer)
+        if part is not None:
+            outcome.parts.append(part)
+        buffer = []
+        last_flush = time.perf_counter()
+
+    def take(rows: list[dict[str, Any]]) -> None:
+        buffer.extend(rows)
+        outcome.ran += 1
+        if any(row["status"] != "ok" for row in rows):
+            outcome.failed += 1
+        if on_rows is not None:
+            on_rows(rows)
+        bar.update(1)
+        bar.set_postfix(failed=outcome.failed, refresh=False)
+        if time.perf_counter() - last_flush >= flush_seconds:
+            flush()
+
+    in_flight = 0
+    try:
+        with _terminate_as_interrupt():
+            if client is None and workers == 0:
+                outcome.workers = 1
+                for task in tasks:
+                    in_flight = 1
+                    take(evaluate(task))
+                    in_flight = 0
+            elif client is not None:
+                in_flight = _run_on(client, tasks, take, outcome)
+            else:
+                with dask_client(scheduler, workers) as own:
+                    in_flight = _run_on(own, tasks, take, outcome)
+    except KeyboardInterrupt:
+        outcome.interrupted = True
+        outcome.in_flight_lost = max(in_flight, outcome.in_flight_lost)
+    finally:
+        flush()
+        bar.close()
+        outcome.wall_s = time.perf_counter() - start
+    return outcome
+
+
+def _run_on(client: Any, tasks: list[Task], take: Callable[[list[dict[str, Any]]], None],
+            outcome: SweepOutcome) -> int:
+    from distributed import as_completed
+
+    from switchtwin.sweep.evaluate import prepare_worker
+
+    outcome.workers = worker_count(client)
+    client.run(prepare_worker)
+    window = 4 * outcome.workers + 2
+    queue = iter(tasks)
+    running: dict[Any, Task] = {}
+    completed = as_completed()
+
+    def submit() -> bool:
+        task = next(queue, None)
+        if task is None:
+            return False
+        future = client.submit(evaluate, task, pure=False)
+        running[future] = task
+        completed.add(future)
+        return True
+
+    for _ in range(window):
+        if not submit():
+            break
+    try:
+        for future in completed:
+            task = running.pop(future)
+            try:
+                rows = future.result()
+            except Exception:       # a killed worker, a lost connection: not stored,
+                outcome.lost += 1   # so a rerun runs the point again
+                submit()
+                continue
+            take(rows)
+            submit()
+    except KeyboardInterrupt:
+        outcome.in_flight_lost = len(running)
+        for future in running:
+            future.cancel()
+        raise
+    return 0

@@ -1,0 +1,219 @@
+"""One sweep point on a worker: build the design once, run each scenario, keep a row.
+
+A row holds the point's inputs, every metric asked for and the verdict of every
+requirement (``ok_<requirement>``, ``passed``, ``throw_completed``).  Metrics (SI but
+for the user units in their names):
+
+- ``peak_current_A``: max |i| over every motor and the run, and ``peak_current_drive``;
+  ``peak_current_<drive>_A`` per motor;
+- ``rms_current_A``: the largest root-mean-square current of a motor over the run;
+- ``peak_motor_torque_Nm``: torque constant x peak current, the motor torque the run
+  needs (a sizing figure for the motor);
+- ``rise_time_s``, ``settling_time_s``, ``overshoot_percent``: the worst powered drive in
+  the first move (definitions in :mod:`switchtwin.metrics`);
+- ``lift_<bearer>_mm``, ``throw_<bearer>_mm``: each bearer's lift during the first move
+  and its lateral position at the end of it.
+
+A point that fails (an input error, a solver failure) gives rows with ``status =
+"failed"`` and the message in ``error``; the sweep goes on.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import hashlib
+import json
+import math
+import os
+import time
+from collections import OrderedDict
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import switchtwin
+
+#: Columns every row has, before the inputs and metrics.
+BASE_COLUMNS = ("key", "point", "scenario", "status", "error", "run_s")
+
+
+def canonical(data: Any) -> str:
+    """A stable text of a document (sorted keys), for hashing."""
+    return json.dumps(data, sort_keys=True, separators=(",", ":"), default=repr)
+
+
+def run_key(design: dict[str, Any], scenario: dict[str, Any], settings: Any = None) -> str:
+    """The key of one run: a hash of its design and scenario documents, the solver
+    settings and the package version (a new version reruns everything)."""
+    text = canonical({"design": design, "scenario": scenario, "settings": repr(settings),
+                      "version": switchtwin.__version__})
+    return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+@dataclass(frozen=True)
+class Task:
+    """What a worker needs for one point: the documents, which scenarios (by position
+    in ``scenarios``) still to run, and what to keep."""
+
+    index: int
+    inputs: dict[str, Any]
+    design: dict[str, Any]
+    design_source: str
+    scenarios: tuple[tuple[str, dict[str, Any], str], ...]   # (name, document, key)
+    metrics: tuple[str, ...] = ("*",)
+    series_folder: str | None = None
+    settings: Any = None
+
+
+def requirement_key(name: str) -> str:
+    """``"peak motor current (B1M1)"`` -> ``"peak_current"``, ``"lift at B2"`` ->
+    ``"lift_B2"``: the verdict column ``ok_<key>``."""
+    lowered = name.lower()
+    for prefix, key in (("rise time", "rise_time"), ("settling time", "settling_time"),
+                        ("overshoot", "overshoot"), ("peak motor current", "peak_current"),
+                        ("phase margin", "phase_margin"), ("gain margin", "gain_margin")):
+        if lowered.startswith(prefix):
+            return key
+    words = [w for w in "".join(c if c.isalnum() else " " for c in name).split()
+             if w.lower() != "at"]
+    return "_".join(words)
+
+
+def input_cell(value: Any) -> Any:
+    """An input as a table cell: scalars as they are, anything else as JSON text."""
+    if isinstance(value, bool | int | float | str) or value is None:
+        return value
+    return json.dumps(value)
+
+
+def metrics_of(report: Any, design: Any) -> dict[str, Any]:
+    """Every metric of a :class:`~switchtwin.casestudy.ScenarioReport` (module doc)."""
+    metrics = report.metrics
+    peaks = metrics.peak_current
+    drive = max(peaks, key=peaks.__getitem__)
+    values: dict[str, Any] = {"peak_current_A": peaks[drive], "peak_current_drive": drive}
+    result = report.run.result
+    rms = [float(np.sqrt(np.mean(np.square(result.signal("current", drive=d)))))
+           for d in result.drives]
+    values["rms_current_A"] = max(rms)
+    values["peak_motor_torque_Nm"] = design.drive.torque_constant * peaks[drive]
+    steps = list(metrics.step.values())
+    values["rise_time_s"] = max((s.rise_time for s in steps), default=math.nan)
+    values["settling_time_s"] = max((s.settling_time for s in steps), default=math.nan)
+    values["overshoot_percent"] = max((s.overshoot_percent for s in steps), default=math.nan)
+    for name, peak in peaks.items():
+        values[f"peak_current_{name}_A"] = peak
+    for name, lift in metrics.lift.items():
+        values[f"lift_{name}_mm"] = 1e3 * lift
+    for name, throw in metrics.throw.items():
+        values[f"throw_{name}_mm"] = 1e3 * throw
+    return values
+
+
+def verdicts_of(report: Any) -> dict[str, bool]:
+    """``ok_<requirement>`` for every requirement checked, ``passed`` and
+    ``throw_completed``."""
+    values = {f"ok_{requirement_key(r.name)}": bool(r.passed) for r in report.requirements}
+    values["passed"] = bool(report.passed)
+    values["throw_completed"] = bool(report.throw_completed)
+    return values
+
+
+def keep(values: dict[str, Any], patterns: tuple[str, ...]) -> dict[str, Any]:
+    """The metrics whose names match one of ``patterns`` (``peak_current_drive`` goes
+    with ``peak_current_A``)."""
+    kept = {}
+    for name, value in values.items():
+        base = "peak_current_A" if name == "peak_current_drive" else name
+        if any(fnmatch.fnmatchcase(base, p) for p in patterns):
+            kept[name] = value
+    return kept
+
+
+#: Switches built in this worker, by design document: a point's scenarios share one,
+#: and a sweep that revisits a design (other scenario values) reuses it.
+_SYSTEMS: OrderedDict[str, Any] = OrderedDict()
+_MAX_SYSTEMS = 4
+_READY = False
+
+
+def prepare_worker() -> None:
+    """Once per worker process: one BLAS thread, kernels loaded from Numba's cache."""
+    global _READY
+    if _READY:
+        return
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    try:
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(1)
+    except ImportError:
+        pass
+    from switchtwin.fast import compile_kernels
+
+    compile_kernels()
+    _READY = True
+
+
+def _system(design: Any, scenario: Any, document_key: str) -> Any:
+    from switchtwin.scenarios import build_controller, scenario_design, scenario_system
+
+    chosen = scenario_design(design, scenario)
+    key = f"{document_key}:{chosen.brake}"
+    base = _SYSTEMS.get(key)
+    if base is None:
+        base = scenario_system(design, scenario)
+        _SYSTEMS[key] = base
+        if len(_SYSTEMS) > _MAX_SYSTEMS:
+            _SYSTEMS.popitem(last=False)
+        return base
+    _SYSTEMS.move_to_end(key)
+    return base.with_controller(build_controller(chosen, scenario))
+
+
+def _failed(task: Task, name: str, key: str, message: str, seconds: float) -> dict[str, Any]:
+    row = {"key": key, "point": task.index, "scenario": name, "status": "failed",
+           "error": message, "run_s": seconds}
+    row.update({k: input_cell(v) for k, v in task.inputs.items()})
+    return row
+
+
+def evaluate(task: Task) -> list[dict[str, Any]]:
+    """Run a point's scenarios on its design: one row per scenario (module doc)."""
+    from switchtwin.casestudy import report_scenario
+    from switchtwin.design import parse_design
+    from switchtwin.scenarios import parse_scenario, run_scenario
+
+    prepare_worker()
+    start = time.perf_counter()
+    try:
+        design = parse_design(task.design, task.design_source)
+    except Exception as error:
+        return [_failed(task, name, key, f"design: {error}", time.perf_counter() - start)
+                for name, _, key in task.scenarios]
+    document_key = hashlib.sha256(canonical(task.design).encode()).hexdigest()
+    rows = []
+    for name, document, key in task.scenarios:
+        clock = time.perf_counter()
+        try:
+            scenario = parse_scenario(document, name)
+            system = _system(design, scenario, document_key)
+            run = run_scenario(design, scenario, task.settings, system=system,
+                               profiles=False)
+            report = report_scenario(run)
+            values = keep(metrics_of(report, run.design), task.metrics)
+            values.update(verdicts_of(report))
+            if task.series_folder is not None:
+                run.result.to_netcdf(Path(task.series_folder) / f"{key}.nc")
+        except Exception as error:     # any failure of one point: recorded, sweep goes on
+            rows.append(_failed(task, name, key, f"{type(error).__name__}: {error}",
+                                time.perf_counter() - clock))
+            continue
+        row = {"key": key, "point": task.index, "scenario": name, "status": "ok",
+               "error": None, "run_s": time.perf_counter() - clock}
+        row.update({k: input_cell(v) for k, v in task.inputs.items()})
+        row.update(values)
+        rows.append(row)
+    return rows
