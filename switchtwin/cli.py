@@ -22,6 +22,11 @@ Commands:
              nonlinear frequency sweep), with Bode and Nichols charts
   campaign   a fault campaign (every single-motor and single-bearer power loss at
              many times, perturbed fault-free runs) on every core, one table row per run
+  sweep      run a sweep file: any design or scenario values on a grid or sampled,
+             on Dask (local or an existing cluster), resumable, one Parquet row per run
+  sensitivity  Morris screening or Sobol indices of metrics to a sweep file's values
+  optimise   minimise a metric over a sweep file's values, every requirement holding;
+             writes the best design as a design file
   tune       design the cascaded PI gains (current, speed, position) and print
              them as the design file's [control] tables
   validate   FE-Rail validation against closed forms and the source paper
@@ -157,34 +162,60 @@ def _margins(arguments: argparse.Namespace) -> int:
     return 0
 
 
-def _campaign(arguments: argparse.Namespace) -> int:
-    import time
-
-    from switchtwin.batch import failure_windows, fault_campaign, run_batch, write_table
-    from switchtwin.design import load_design
+def _workers(arguments: argparse.Namespace, name: str = "--workers") -> int | None:
     from switchtwin.errors import require_int_range
 
+    if getattr(arguments, "serial", False):
+        return 0
+    count = getattr(arguments, name.strip("-"))
+    return None if count is None else require_int_range(name, count, 1, 4096)
+
+
+def _interrupted(outcome) -> str:
+    return (f"interrupted: {outcome.done} of {outcome.points} points done and stored in "
+            f"{outcome.out}/parts ({outcome.in_flight_lost} in flight lost); rerun the same "
+            f"command to go on")
+
+
+def _campaign(arguments: argparse.Namespace) -> int:
+    from switchtwin.batch import failure_windows, write_table
+    from switchtwin.design import load_design
+    from switchtwin.sweep import plan, run_tasks, sweep_table
+    from switchtwin.sweep.campaign import campaign_points, summaries
+
     design = load_design(arguments.design)
-    cases = fault_campaign(design, arguments.fault_times, arguments.perturbed,
-                           arguments.seed, arguments.spread)
-    processes = (None if arguments.processes is None else
-                 require_int_range("--processes", arguments.processes, 1, 256))
-    start = time.perf_counter()
-    rows = run_batch(cases, processes=processes)
-    wall = time.perf_counter() - start
+    points = campaign_points(arguments.design, arguments.fault_times, arguments.perturbed,
+                             arguments.seed, arguments.spread)
+    workers = _workers(arguments, "--processes")
+    if workers == 1 and arguments.scheduler is None:
+        workers = 0                                  # one process: run here
+    store = Path(arguments.out) / "campaign"
+    tasks, total, done, keys = plan(points, store)
+    quiet = arguments.quiet or arguments.json
+    outcome = run_tasks(tasks, store, total, done, scheduler=arguments.scheduler,
+                        workers=workers, progress=not quiet)
+    outcome.keys = keys
+    if outcome.interrupted:
+        print(f"switchtwin: {_interrupted(outcome)}", file=sys.stderr)
+        return 130
+    wall = outcome.wall_s
+    rows = summaries(sweep_table(outcome), design.bearers[0].name)
     table = write_table(rows, Path(arguments.out) / "campaign.csv")
     completed = sum(r.throw_completed for r in rows)
     worst = max(rows, key=lambda r: r.peak_current)
     windows = failure_windows(rows)
-    data = {"runs": len(rows), "wall_s": wall, "throws_completed": completed,
+    data = {"runs": len(rows), "wall_s": wall, "ran_now": outcome.ran,
+            "stored_before": outcome.done_before, "failed": outcome.failed,
+            "workers": outcome.workers, "throws_completed": completed,
             "highest_peak_current": {"run": worst.label, "drive": worst.peak_current_drive,
                                      "A": worst.peak_current},
             "failure_windows_s": windows, "table": str(table)}
     if arguments.json:
         print(json.dumps(data, indent=2))
         return 0
-    print(f"{len(rows)} runs in {wall:.1f} s: {completed} throws complete, "
-          f"{len(rows) - completed} do not")
+    print(f"{len(rows)} runs ({outcome.ran} run now in {wall:.1f} s on {outcome.workers} "
+          f"workers, {outcome.done_before} stored before, {outcome.failed} failed): "
+          f"{completed} throws complete, {len(rows) - completed} do not")
     print(f"highest peak current: {worst.peak_current:.2f} A ({worst.peak_current_drive}, "
           f"run {worst.label})")
     for group, spans in windows.items():
@@ -192,6 +223,92 @@ def _campaign(arguments: argparse.Namespace) -> int:
         print(f"  {group} losing power at {text}: the throw does not complete")
     print(f"Table written: {table}")
     return 0
+
+
+def _sweep(arguments: argparse.Namespace) -> int:
+    from switchtwin.sweep import load_sweep, run_sweep, sweep_table
+    from switchtwin.sweep.figures import best_passing, sweep_figures
+
+    spec = load_sweep(arguments.spec)
+    out = Path(arguments.out or Path("out") / Path(arguments.spec).stem)
+    quiet = arguments.quiet or arguments.json
+    if not quiet:
+        print(f"sweep {spec.source}: {spec.size} points x {len(spec.scenarios)} scenarios "
+              f"({spec.sampling}), stored in {out}/parts", file=sys.stderr, flush=True)
+    outcome = run_sweep(spec, out, scheduler=arguments.scheduler, workers=_workers(arguments),
+                        progress=not quiet, flush_seconds=arguments.flush_seconds,
+                        retry_failed=arguments.retry_failed)
+    if outcome.interrupted:
+        print(f"switchtwin: {_interrupted(outcome)}", file=sys.stderr)
+        return 130
+    table = sweep_table(outcome)
+    written = [write_atomic(out / "results.csv", lambda name: table.to_csv(name, index=False))]
+    if not arguments.no_plot:
+        written += sweep_figures(spec, table, out)
+    ok = table[table["status"] == "ok"]
+    passed_points = int(table.groupby("point")["passed"].agg(
+        lambda p: bool(p.fillna(False).astype(bool).all())).sum()) if len(table) else 0
+    rate = outcome.ran / outcome.wall_s if outcome.wall_s > 0 else 0.0
+    data = {"sweep": spec.source, "points": outcome.points, "rows": len(table),
+            "stored_before": outcome.done_before, "ran_now": outcome.ran,
+            "failed_points": int(table.loc[table["status"] != "ok", "point"].nunique()),
+            "points_passing": passed_points, "wall_s": outcome.wall_s,
+            "workers": outcome.workers, "points_per_s": rate,
+            "points_per_s_per_worker": rate / max(outcome.workers, 1),
+            "lost": outcome.lost, "out": str(out), "files": [str(p) for p in written]}
+    if "peak_current_A" in ok:
+        best = best_passing(table, "peak_current_A")
+        if best is not None:
+            data["lowest_peak_current_passing"] = {
+                "point": int(best["point"]), "peak_current_A": float(best["peak_current_A"]),
+                "inputs": {v.name: getattr(best[v.name], "item", lambda v=best[v.name]: v)()
+                           for v in spec.values}}
+    if arguments.json:
+        print(json.dumps(data, indent=2, default=str))
+        return 0
+    print(f"{data['points']} points, {data['rows']} rows: {outcome.ran} run now in "
+          f"{outcome.wall_s:.1f} s on {outcome.workers} workers ({rate:.1f} points/s, "
+          f"{data['points_per_s_per_worker']:.1f} per worker), {outcome.done_before} stored "
+          f"before; {data['failed_points']} failed, {passed_points} pass every requirement")
+    if outcome.lost:
+        print(f"{outcome.lost} points lost with their worker: rerun to run them")
+    if "lowest_peak_current_passing" in data:
+        best = data["lowest_peak_current_passing"]
+        inputs = ", ".join(f"{k} = {v}" for k, v in best["inputs"].items())
+        print(f"lowest peak current with every requirement passing: "
+              f"{best['peak_current_A']:.2f} A at {inputs}")
+    print("Written: " + ", ".join(str(p) for p in written))
+    return 0
+
+
+def _sensitivity(arguments: argparse.Namespace) -> int:
+    from switchtwin.sweep.sensitivity import run_sensitivity
+
+    report = run_sensitivity(arguments.spec, arguments.out, scheduler=arguments.scheduler,
+                             workers=_workers(arguments),
+                             progress=not (arguments.quiet or arguments.json),
+                             plot=not arguments.no_plot)
+    if report.outcome.interrupted:
+        print(f"switchtwin: {_interrupted(report.outcome)}", file=sys.stderr)
+        return 130
+    if arguments.json:
+        print(json.dumps(report.to_dict(), indent=2, default=str))
+    else:
+        print(report.render())
+    return 0
+
+
+def _optimise(arguments: argparse.Namespace) -> int:
+    from switchtwin.sweep.optimise import run_optimisation
+
+    report = run_optimisation(arguments.spec, arguments.out, scheduler=arguments.scheduler,
+                              workers=_workers(arguments),
+                              progress=not (arguments.quiet or arguments.json))
+    if arguments.json:
+        print(json.dumps(report.to_dict(), indent=2, default=str))
+    else:
+        print(report.render())
+    return 0 if report.best is not None else 1
 
 
 def _tune(arguments: argparse.Namespace) -> int:
@@ -280,8 +397,59 @@ def build_parser() -> argparse.ArgumentParser:
                           help="relative spread of the perturbations (default 0.1)")
     campaign.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     campaign.add_argument("--processes", type=int, default=None,
-                          help="worker processes (default: every core)")
+                          help="worker processes (default: every core; 1 runs here)")
+    campaign.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                          help="run on an existing Dask cluster (tcp://HOST:PORT)")
+    campaign.add_argument("--quiet", action="store_true", help="no progress bar")
     campaign.set_defaults(handler=_campaign)
+
+    def engine_arguments(command: argparse.ArgumentParser, default_out: str | None) -> None:
+        command.add_argument("spec", help="sweep file (TOML)")
+        command.add_argument("--out", default=default_out,
+                             help="folder for the parts, tables and figures "
+                                  "(default: out/<sweep file name>)" if default_out is None
+                             else f"folder for the results (default: {default_out})")
+        command.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                             help="run on an existing Dask cluster (tcp://HOST:PORT); "
+                                  "default: a local cluster, one worker per core")
+        command.add_argument("--workers", type=int, default=None,
+                             help="workers of the local cluster (default: one per core)")
+        command.add_argument("--serial", action="store_true",
+                             help="run every point in this process (no Dask)")
+        command.add_argument("--quiet", action="store_true", help="no progress bar")
+        command.add_argument("--json", action="store_true", help="print JSON instead of text")
+        command.add_argument("--no-plot", action="store_true", help="do not write figures")
+
+    sweep = commands.add_parser(
+        "sweep", help="sweep any design or scenario values (Dask, resumable)",
+        description="Run a sweep file: every point (a grid, Latin hypercube, Sobol or "
+        "Monte Carlo sample of the named values) on each of its scenarios, on a local Dask "
+        "cluster or --scheduler.  Rows (inputs, metrics, verdicts) go to Parquet parts in "
+        "--out as points complete; a rerun skips the points already stored.  Writes "
+        "results.csv and the figures of the file's [plot].")
+    engine_arguments(sweep, None)
+    sweep.add_argument("--flush-seconds", type=float, default=1.0,
+                       help="write a new part at most this often (default 1 s)")
+    sweep.add_argument("--retry-failed", action="store_true",
+                       help="run again the points stored as failed")
+    sweep.set_defaults(handler=_sweep)
+
+    sensitivity = commands.add_parser(
+        "sensitivity", help="Morris or Sobol sensitivity of metrics to values (SALib)",
+        description="Morris screening or Sobol indices (SALib) of the [sensitivity] "
+        "table's metrics to the sweep file's values (ranges), run as a resumable sweep; "
+        "writes sensitivity.json and a bar figure.")
+    engine_arguments(sensitivity, None)
+    sensitivity.set_defaults(handler=_sensitivity)
+
+    optimise = commands.add_parser(
+        "optimise", help="minimise a metric subject to every requirement",
+        description="Minimise the [optimise] table's metric over the sweep file's values "
+        "(ranges) with SciPy's differential evolution, each generation on the Dask "
+        "cluster, every requirement of every scenario holding; writes the best design "
+        "as a design file (best_design.toml) and optimise.json.")
+    engine_arguments(optimise, None)
+    optimise.set_defaults(handler=_optimise)
 
     tune = commands.add_parser("tune", help="design the controller gains",
                                description="Design the cascaded PI gains loop by loop and "

@@ -32,11 +32,19 @@ def run_sweep(spec: SweepSpec, out: str | Path, scheduler: str | None = None,
               ) -> SweepOutcome:
     """Run every point of ``spec`` not yet stored in ``out`` (see :mod:`.engine` for
     ``scheduler``, ``workers`` and ``client``)."""
-    tasks, total, done = plan(spec.points(), out, spec.metrics, spec.series, settings,
-                              retry_failed)
-    return run_tasks(tasks, out, total, done, scheduler=scheduler, workers=workers,
-                     progress=progress, flush_seconds=flush_seconds, client=client)
+    tasks, total, done, keys = plan(spec.points(), out, spec.metrics, spec.series, settings,
+                                    retry_failed)
+    outcome = run_tasks(tasks, out, total, done, scheduler=scheduler, workers=workers,
+                        progress=progress, flush_seconds=flush_seconds, client=client)
+    outcome.keys = keys
+    return outcome
+
+
+def sweep_table(outcome: SweepOutcome):
+    """The stored rows of the sweep ``outcome`` ran (a folder may hold other sweeps')."""
+    table = read_results(outcome.out)
+    return table[table["key"].isin(set(outcome.keys))].reset_index(drop=True)
 
 
 __all__ = ["Point", "SweepOutcome", "SweepSpec", "dask_client", "load_sweep", "parse_sweep",
-           "plan", "read_results", "run_sweep", "run_tasks"]
+           "plan", "read_results", "run_sweep", "run_tasks", "sweep_table"]

@@ -44,6 +44,7 @@ class SweepOutcome:
     wall_s: float = 0.0
     workers: int = 0
     parts: list[Path] = field(default_factory=list)
+    keys: list[str] = field(default_factory=list, repr=False)   # every run of the sweep
 
     @property
     def done(self) -> int:
@@ -53,23 +54,24 @@ class SweepOutcome:
 
 def plan(points: Iterable[Point], out: str | Path, metrics: tuple[str, ...] = ("*",),
          series: bool = False, settings: Any = None, retry_failed: bool = False
-         ) -> tuple[list[Task], int, int]:
+         ) -> tuple[list[Task], int, int, list[str]]:
     """The tasks still to run (each point's scenarios not stored yet), the number of
-    points and the number already done."""
+    points, the number already done and every run's key, in order."""
     stored = done_keys(out, include_failed=not retry_failed)
     series_folder = str(Path(out) / SERIES) if series else None
-    tasks, total, done = [], 0, 0
+    tasks, total, done, keys = [], 0, 0, []
     for point in points:
         total += 1
         runs = tuple((s.name, s.data, run_key(point.design, s.data, settings))
                      for s in point.scenarios)
+        keys += [run[2] for run in runs]
         missing = tuple(run for run in runs if run[2] not in stored)
         if not missing:
             done += 1
             continue
         tasks.append(Task(point.index, point.inputs, point.design, point.design_source,
                           missing, metrics, series_folder, settings))
-    return tasks, total, done
+    return tasks, total, done, keys
 
 
 class _Stop(KeyboardInterrupt):
@@ -170,7 +172,9 @@ def run_tasks(tasks: list[Task], out: str | Path, total: int, done_before: int =
     in_flight = 0
     try:
         with _terminate_as_interrupt():
-            if client is None and workers == 0:
+            if not tasks:
+                pass
+            elif client is None and workers == 0:
                 outcome.workers = 1
                 for task in tasks:
                     in_flight = 1

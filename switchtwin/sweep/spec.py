@@ -230,7 +230,9 @@ class SweepSpec:
 
     @property
     def size(self) -> int:
-        """Number of points."""
+        """Number of points (0 for a sensitivity or optimisation file)."""
+        if self.sampling == "bounds":
+            return 0
         if self.sampling == "grid":
             return math.prod(len(v.grid()) for v in self.values)
         return self.n_points
@@ -395,11 +397,14 @@ def known_columns(spec: SweepSpec) -> list[str]:
 
 
 def parse_sweep(data: dict[str, Any], source: str = "<dict>", folder: Path | None = None,
-                extra_tables: tuple[str, ...] = ("sensitivity", "optimise")) -> SweepSpec:
+                extra_tables: tuple[str, ...] = ("sensitivity", "optimise"),
+                purpose: str = "sweep") -> SweepSpec:
     """Validate a sweep file given as a parsed TOML document (see the module docstring).
 
     ``folder`` resolves relative design and scenario paths (default: the working
-    directory).  Tables named in ``extra_tables`` are handed back raw in ``.extra``."""
+    directory).  Tables named in ``extra_tables`` are handed back raw in ``.extra``.
+    ``purpose`` "sensitivity" or "optimise" reads the values as bounds: ranges need no
+    count, and the ``[sampling]`` table is that command's own business."""
     folder = folder or Path.cwd()
     top = Table(data, "")
     design_name = top.take("design") if "design" in top.data else "repoint"
@@ -423,8 +428,11 @@ def parse_sweep(data: dict[str, Any], source: str = "<dict>", folder: Path | Non
     sampling_table = top.table("sampling") if "sampling" in top.data else Table({}, "sampling")
     method = (sampling_table.choice("method", SAMPLING_METHODS)
               if "method" in sampling_table.data else "grid")
+    if purpose != "sweep":
+        method = "bounds"
+        sampling_table = Table({}, "sampling")
     n_points, seed = 0, 0
-    if method != "grid":
+    if method not in ("grid", "bounds"):
         n_points = require_int_range(sampling_table.field("points"),
                                      sampling_table.take("points"), 1, MAX_POINTS)
         if method == "sobol" and n_points & (n_points - 1):
@@ -441,6 +449,12 @@ def parse_sweep(data: dict[str, Any], source: str = "<dict>", folder: Path | Non
     for index, entry in enumerate(entries):
         value = _value(Table(entry, f"values[{index}]"), index, design_data, scenarios_t,
                        method)
+        if purpose != "sweep":
+            try:
+                value.bounds  # noqa: B018  (raises unless the value has bounds)
+            except InputError:
+                raise InputError(f"values[{index}] {value.name}", value.kind,
+                                 f"a range [low, high] for {purpose}") from None
         if value.name in {v.name for v in values}:
             raise InputError(f"values[{index}].name", value.name, "a name not swept above")
         values.append(value)
@@ -487,12 +501,12 @@ def parse_sweep(data: dict[str, Any], source: str = "<dict>", folder: Path | Non
     top.finish()
     spec = SweepSpec(source, design_data, design_source, design, scenarios_t, tuple(values),
                      method, n_points, seed, metrics, series, plot, extra)
-    if spec.size > MAX_POINTS:
+    if purpose == "sweep" and spec.size > MAX_POINTS:
         raise InputError("values", f"{spec.size} points", f"at most {MAX_POINTS} points")
     return spec
 
 
-def load_sweep(path: str | Path) -> SweepSpec:
+def load_sweep(path: str | Path, purpose: str = "sweep") -> SweepSpec:
     """Read and validate a sweep file; errors name the file and the field."""
     import tomllib
 
@@ -504,7 +518,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
     except tomllib.TOMLDecodeError as error:
         raise SwitchtwinError(f"sweep file {path}: not valid TOML: {error}") from None
     try:
-        return parse_sweep(data, str(path), path.parent)
+        return parse_sweep(data, str(path), path.parent, purpose=purpose)
     except InputError as error:
         raise InputError(f"{path}: {error.field}", error.value, error.allowed) from None
 
