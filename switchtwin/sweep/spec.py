@@ -295,7 +295,11 @@ def _value(table: Table, index: int, design_data: dict[str, Any],
     scenario = is_scenario_value(name)
     if scenario:
         inner = name[len(SCENARIO_PREFIX):]
-        paths = [tuple(resolve(s.data, inner, field_name)) for s in scenarios]
+        try:
+            paths = [tuple(resolve(s.data, inner, field_name)) for s in scenarios]
+        except InputError as error:
+            raise InputError(field_name, name, error.allowed.replace(
+                "the file's top level", "the scenario's top level")) from None
         if len(set(paths)) != 1:
             raise InputError(field_name, name, "a scenario value at the same place in every "
                              "scenario of the sweep")
