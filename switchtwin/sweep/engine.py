@@ -195,25 +195,33 @@ def run_tasks(tasks: list[Task], out: str | Path, total: int, done_before: int =
     return outcome
 
 
+def chunk_size(tasks: int, workers: int) -> int:
+    """Points per Dask task: enough to make the scheduler's round trip (a few ms) small
+    against the runs, few enough to keep every worker busy to the end and to lose
+    little when stopped: at most 8, and at least 4 chunks per worker."""
+    return max(1, min(8, tasks // (4 * workers)))
+
+
 def _run_on(client: Any, tasks: list[Task], take: Callable[[list[dict[str, Any]]], None],
             outcome: SweepOutcome) -> int:
     from distributed import as_completed
 
-    from switchtwin.sweep.evaluate import prepare_worker
+    from switchtwin.sweep.evaluate import evaluate_chunk, prepare_worker
 
     outcome.workers = worker_count(client)
     client.run(prepare_worker)
-    window = 4 * outcome.workers + 2
-    queue = iter(tasks)
-    running: dict[Any, Task] = {}
+    size = chunk_size(len(tasks), outcome.workers)
+    chunks = iter([tasks[k:k + size] for k in range(0, len(tasks), size)])
+    window = 2 * outcome.workers + 1
+    running: dict[Any, list[Task]] = {}
     completed = as_completed()
 
     def submit() -> bool:
-        task = next(queue, None)
-        if task is None:
+        chunk = next(chunks, None)
+        if chunk is None:
             return False
-        future = client.submit(evaluate, task, pure=False)
-        running[future] = task
+        future = client.submit(evaluate_chunk, chunk, pure=False)
+        running[future] = chunk
         completed.add(future)
         return True
 
@@ -222,17 +230,18 @@ def _run_on(client: Any, tasks: list[Task], take: Callable[[list[dict[str, Any]]
             break
     try:
         for future in completed:
-            task = running.pop(future)
+            chunk = running.pop(future)
             try:
-                rows = future.result()
+                results = future.result()
             except Exception:       # a killed worker, a lost connection: not stored,
-                outcome.lost += 1   # so a rerun runs the point again
+                outcome.lost += len(chunk)      # so a rerun runs the points again
                 submit()
                 continue
-            take(rows)
+            for rows in results:
+                take(rows)
             submit()
     except KeyboardInterrupt:
-        outcome.in_flight_lost = len(running)
+        outcome.in_flight_lost = sum(len(chunk) for chunk in running.values())
         for future in running:
             future.cancel()
         raise

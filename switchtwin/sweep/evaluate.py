@@ -217,3 +217,8 @@ def evaluate(task: Task) -> list[dict[str, Any]]:
         row.update(values)
         rows.append(row)
     return rows
+
+
+def evaluate_chunk(tasks: list[Task]) -> list[list[dict[str, Any]]]:
+    """Several points in one call (fewer round trips to the scheduler)."""
+    return [evaluate(task) for task in tasks]
