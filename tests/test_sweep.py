@@ -308,3 +308,102 @@ def test_campaign_command_resumes_its_sweep(tmp_path, capsys) -> None:
     assert main(arguments) == 0
     assert "0 run now" in capsys.readouterr().out
     assert (tmp_path / "campaign.csv").read_text() == first
+
+
+def test_morris_finds_the_radius_and_not_a_brake_that_is_off(tmp_path) -> None:
+    """With brake = false the brake torque cannot act: its elementary effects are 0."""
+    from switchtwin.sweep.sensitivity import run_sensitivity
+
+    path = write_sweep(tmp_path, """
+[[values]]
+name = "bearers.B2.cam_radius_mm"
+range = [56.0, 58.0]
+[[values]]
+name = "drive.brake_torque_Nm"
+range = [1.0, 3.0]
+[sensitivity]
+method = "morris"
+metrics = ["peak_current_A", "lift_B2_mm"]
+trajectories = 3
+""")
+    report = run_sensitivity(path, tmp_path / "out", workers=0, progress=False)
+    peak, lift = report.indices["peak_current_A"], report.indices["lift_B2_mm"]
+    assert peak["names"] == ["bearers.B2.cam_radius_mm", "drive.brake_torque_Nm"]
+    assert peak["mu_star"][0] > 1.0 and peak["mu_star"][1] == 0.0
+    # Lift at B2 is near linear in B2's radius: SALib's elementary effect (per unit of
+    # the normalised range) is the end-to-end change, by two direct runs.
+    from switchtwin.design import parse_design
+
+    lifts = []
+    for radius in (56.0, 58.0):
+        data, source = read_design_data("repoint")
+        data["bearers"][1]["cam_radius_mm"] = radius
+        run = run_scenario(parse_design(data, source), load_scenario(FORWARD), profiles=False)
+        lifts.append(1e3 * report_scenario(run).metrics.lift["B2"])
+    assert lift["mu"][0] == pytest.approx(lifts[1] - lifts[0], rel=0.05)
+    assert lift["mu_star"][0] == pytest.approx(lift["mu"][0], rel=1e-9)     # one sign
+    assert (tmp_path / "out" / "sensitivity.png").stat().st_size > 10_000
+    data = json.loads((tmp_path / "out" / "sensitivity.json").read_text())
+    assert data["method"] == "morris" and data["points"] == 3 * 3
+
+
+def test_optimise_writes_a_runnable_design_better_than_the_bundled_one(tmp_path) -> None:
+    from switchtwin.sweep.optimise import run_optimisation
+
+    path = write_sweep(tmp_path, """
+[[values]]
+name = "bearers.B2.cam_radius_mm"
+range = [55.5, 58.5]
+[[values]]
+name = "bearers.B3.cam_radius_mm"
+range = [46.5, 49.5]
+[optimise]
+metric = "peak_current_A"
+maxiter = 2
+popsize = 3
+""")
+    report = run_optimisation(path, tmp_path / "out", workers=0, progress=False)
+    assert report.best is not None and report.best_value < report.reference_value
+    design = load_design(tmp_path / "out" / "best_design.toml")
+    assert design.bearer("B2").cam_radius == pytest.approx(
+        1e-3 * report.best["bearers.B2.cam_radius_mm"], rel=1e-12)
+    rerun = report_scenario(run_scenario(design, load_scenario(FORWARD), profiles=False))
+    assert rerun.passed
+    assert max(rerun.metrics.peak_current.values()) == pytest.approx(report.best_value,
+                                                                     rel=1e-9)
+    replay = run_optimisation(path, tmp_path / "out", workers=0, progress=False)
+    assert replay.best == report.best                       # replayed from the store
+
+
+def test_toml_writer_round_trips_the_bundled_design() -> None:
+    import tomllib
+
+    from switchtwin.sweep.toml_out import dumps
+
+    data, _ = read_design_data("repoint")
+    data["extra"] = {"inf": float("inf"), "quoted key": "a \"b\"", "list": [1, 2.5, True]}
+    assert tomllib.loads(dumps(data, "header\nlines")) == data
+
+
+def test_pareto_mask_is_the_non_dominated_set() -> None:
+    from switchtwin.sweep.figures import pareto_mask
+
+    rng = np.random.default_rng(0)
+    a, b = rng.random(60), rng.random(60)
+    mask = pareto_mask(a, b)
+    for k in range(60):
+        dominated = any(a[j] <= a[k] and b[j] <= b[k] and (a[j] < a[k] or b[j] < b[k])
+                        for j in range(60))
+        assert mask[k] == (not dominated)
+    assert mask[np.argmin(a)] and mask[np.argmin(b)]
+
+
+def test_radii_example_beats_the_bundled_peak_current(tmp_path) -> None:
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("radii_sweep", EXAMPLES / "radii_sweep.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    best, bundled = module.main(tmp_path, plot=True, workers=0)
+    assert best < 0.7 * bundled
+    assert (tmp_path / "radii_map.png").stat().st_size > 10_000

@@ -55,8 +55,9 @@ class SweepOutcome:
 def plan(points: Iterable[Point], out: str | Path, metrics: tuple[str, ...] = ("*",),
          series: bool = False, settings: Any = None, retry_failed: bool = False
          ) -> tuple[list[Task], int, int, list[str]]:
-    """The tasks still to run (each point's scenarios not stored yet), the number of
-    points, the number already done and every run's key, in order."""
+    """The tasks still to run (each point's scenarios not stored yet, once each: a sample
+    may repeat a point), the number of points, the number already done and every run's
+    key, in point order (one per scenario)."""
     stored = done_keys(out, include_failed=not retry_failed)
     series_folder = str(Path(out) / SERIES) if series else None
     tasks, total, done, keys = [], 0, 0, []
@@ -66,6 +67,7 @@ def plan(points: Iterable[Point], out: str | Path, metrics: tuple[str, ...] = ("
                      for s in point.scenarios)
         keys += [run[2] for run in runs]
         missing = tuple(run for run in runs if run[2] not in stored)
+        stored.update(run[2] for run in missing)     # a point repeated later is not rerun
         if not missing:
             done += 1
             continue

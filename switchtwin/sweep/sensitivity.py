@@ -185,13 +185,14 @@ def run_sensitivity(path: str | Path, out: str | Path | None = None,
         return report
     from switchtwin.sweep import sweep_table
 
-    table = sweep_table(outcome)
-    rows = table[table["scenario"] == settings.scenario].set_index("point").sort_index()
+    table = sweep_table(outcome).set_index("key")
+    position = [s.name for s in spec.scenarios].index(settings.scenario)
+    per_point = len(spec.scenarios)
+    rows = table.loc[[keys[k * per_point + position] for k in range(len(points))]]
     failed = rows[rows["status"] != "ok"]
-    if len(failed) or len(rows) != len(points):
-        message = failed["error"].iloc[0] if len(failed) else "missing rows"
+    if len(failed):
         raise SwitchtwinError(f"sensitivity needs every point: {len(failed)} of {len(points)} "
-                              f"failed (first: {message}); narrow the ranges")
+                              f"failed (first: {failed['error'].iloc[0]}); narrow the ranges")
     for metric in settings.metrics:
         outputs = rows[metric].astype(float).to_numpy()
         if not np.all(np.isfinite(outputs)):
