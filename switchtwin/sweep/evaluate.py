@@ -14,6 +14,9 @@ for the user units in their names):
 - ``lift_<bearer>_mm``, ``throw_<bearer>_mm``: each bearer's lift during the first move
   and its lateral position at the end of it.
 
+Each row also has ``run_s`` and ``cpu_s``: the wall-clock and CPU (this thread's)
+seconds of its scenario, from building the switch to the report.
+
 A point that fails (an input error, a solver failure) gives rows with ``status =
 "failed"`` and the message in ``error``; the sweep goes on.
 """
@@ -36,7 +39,7 @@ import numpy as np
 import switchtwin
 
 #: Columns every row has, before the inputs and metrics.
-BASE_COLUMNS = ("key", "point", "scenario", "status", "error", "run_s")
+BASE_COLUMNS = ("key", "point", "scenario", "status", "error", "run_s", "cpu_s")
 
 
 def canonical(data: Any) -> str:
@@ -196,7 +199,7 @@ def evaluate(task: Task) -> list[dict[str, Any]]:
     document_key = hashlib.sha256(canonical(task.design).encode()).hexdigest()
     rows = []
     for name, document, key in task.scenarios:
-        clock = time.perf_counter()
+        clock, cpu = time.perf_counter(), time.thread_time()
         try:
             scenario = parse_scenario(document, name)
             system = _system(design, scenario, document_key)
@@ -212,7 +215,8 @@ def evaluate(task: Task) -> list[dict[str, Any]]:
                                 time.perf_counter() - clock))
             continue
         row = {"key": key, "point": task.index, "scenario": name, "status": "ok",
-               "error": None, "run_s": time.perf_counter() - clock}
+               "error": None, "run_s": time.perf_counter() - clock,
+               "cpu_s": time.thread_time() - cpu}
         row.update({k: input_cell(v) for k, v in task.inputs.items()})
         row.update(values)
         rows.append(row)

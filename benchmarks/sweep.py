@@ -1,0 +1,200 @@
+"""Benchmarks of design exploration (not tests): sweeps through the sweep engine.
+
+    .venv/bin/python benchmarks/sweep.py [--points 10000] [--workers N]
+                                         [--skip-campaign] [--skip-kill]
+                                         [--out benchmarks/sweep.json]
+
+Prints and writes JSON with:
+
+- point cost on one core, in this process: a new design per point on the ``normal``
+  scenario, split into parsing the design, building the switch (``scenario_system``),
+  ``run_scenario`` and ``report_scenario`` (medians of 30 points after a warm-up);
+- ``--points`` points of ``normal``, each a new design (Monte Carlo over the contact's
+  lateral stiffness), through ``run_sweep`` on a LocalCluster of ``--workers`` (default:
+  every core): wall time with the cluster's start-up, and points per second per core;
+- the 1000-run fault campaign as a sweep (``campaign_points`` through the engine), and
+  the same campaign through ``switchtwin.batch.run_batch`` (a process pool) to compare;
+- kill and resume: ``switchtwin sweep`` of 300 forward throws in a subprocess, Ctrl-C
+  (SIGINT) part-way; what it stored and said, and the rerun's count and time.
+
+Timings are wall-clock on a shared 2-core machine (the load average is recorded).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+ROOT = Path(__file__).resolve().parents[1]
+FORWARD = ROOT / "examples" / "forward-throw.toml"
+
+
+def write_spec(folder: Path, scenario: str, points: int, seed: int = 0) -> Path:
+    path = folder / f"bench-{scenario.replace('/', '_').replace('.', '_')}-{points}.toml"
+    path.write_text(f"""
+scenarios = [{json.dumps(scenario)}]
+metrics = ["peak_current_A", "settling_time_s", "throw_*"]
+[sampling]
+method = "montecarlo"
+points = {points}
+seed = {seed}
+[[values]]
+name = "contact.stiffness_lateral_N_per_mm"
+range = [9000.0, 11000.0]
+""")
+    return path
+
+
+def point_cost(samples: int = 30) -> dict[str, float]:
+    from switchtwin.casestudy import report_scenario
+    from switchtwin.design import parse_design
+    from switchtwin.fast import compile_kernels
+    from switchtwin.scenarios import load_scenario, run_scenario, scenario_system
+    from switchtwin.sweep.spec import read_design_data
+
+    compile_kernels()
+    scenario = load_scenario("normal")
+    data, source = read_design_data("repoint")
+    parts: dict[str, list[float]] = {"parse_design": [], "scenario_system": [],
+                                     "run_scenario": [], "report_scenario": []}
+    cpu: list[float] = []
+    for k in range(samples + 1):
+        data["contact"]["stiffness_lateral_N_per_mm"] = 9000.0 + 50.0 * k
+        clock, start_cpu = time.perf_counter(), time.process_time()
+        design = parse_design(data, source)
+        t1 = time.perf_counter()
+        system = scenario_system(design, scenario)
+        t2 = time.perf_counter()
+        run = run_scenario(design, scenario, system=system, profiles=False)
+        t3 = time.perf_counter()
+        report_scenario(run)
+        t4 = time.perf_counter()
+        if k:                                   # the first run of a process is a warm-up
+            cpu.append(time.process_time() - start_cpu)
+            for name, seconds in zip(parts, (t1 - clock, t2 - t1, t3 - t2, t4 - t3),
+                                     strict=True):
+                parts[name].append(seconds)
+    result = {f"{name}_ms": 1e3 * statistics.median(values) for name, values in parts.items()}
+    result["point_ms"] = sum(result.values())
+    result["point_cpu_ms"] = 1e3 * statistics.median(cpu)
+    return result
+
+
+def normal_sweep(folder: Path, points: int, workers: int | None) -> dict[str, float]:
+    from switchtwin.sweep import load_sweep, run_sweep
+
+    spec = load_sweep(write_spec(folder, "normal", points))
+    clock = time.perf_counter()
+    outcome = run_sweep(spec, folder / "normal-store", workers=workers, progress=True)
+    wall = time.perf_counter() - clock
+    assert outcome.ran == points and outcome.failed == 0
+    from switchtwin.sweep import sweep_table
+
+    table = sweep_table(outcome)
+    return {"points": points, "workers": outcome.workers, "wall_s": wall,
+            "worker_run_s_median": float(table["run_s"].median()),
+            "worker_cpu_s_median": float(table["cpu_s"].median()),
+            "worker_cpu_s_total": float(table["cpu_s"].sum()),
+            "engine_wall_s": outcome.wall_s, "points_per_s": points / wall,
+            "points_per_s_per_core": points / wall / outcome.workers,
+            "parts": len(outcome.parts)}
+
+
+def campaign(folder: Path, workers: int | None) -> dict[str, float]:
+    from switchtwin.batch import fault_campaign, run_batch
+    from switchtwin.design import load_design
+    from switchtwin.sweep import plan, run_tasks
+    from switchtwin.sweep.campaign import campaign_points
+
+    points = campaign_points()
+    clock = time.perf_counter()
+    tasks, total, done, _ = plan(points, folder / "campaign-store")
+    outcome = run_tasks(tasks, folder / "campaign-store", total, done, workers=workers,
+                        progress=True)
+    sweep_wall = time.perf_counter() - clock
+    cases = fault_campaign(load_design())
+    clock = time.perf_counter()
+    rows = run_batch(cases, processes=workers)
+    batch_wall = time.perf_counter() - clock
+    return {"runs": len(points), "workers": outcome.workers, "sweep_wall_s": sweep_wall,
+            "sweep_points_per_s_per_core": len(points) / sweep_wall / outcome.workers,
+            "failed": outcome.failed, "batch_wall_s": batch_wall, "batch_runs": len(rows)}
+
+
+def kill_resume(folder: Path, points: int = 300) -> dict[str, object]:
+    from switchtwin.sweep import load_sweep, read_results, run_sweep
+
+    spec_path = write_spec(folder, str(FORWARD), points, seed=1)
+    out = folder / "kill-store"
+    command = [sys.executable, "-m", "switchtwin", "sweep", str(spec_path), "--out", str(out),
+               "--quiet", "--no-plot"]
+    environment = dict(os.environ, OPENBLAS_NUM_THREADS="1", MPLBACKEND="Agg")
+    process = subprocess.Popen(command, stderr=subprocess.PIPE, text=True, env=environment)
+    parts = out / "parts"
+    clock = time.perf_counter()
+    while process.poll() is None and len(list(parts.glob("part-*.parquet"))) < 3:
+        time.sleep(0.05)
+    process.send_signal(signal.SIGINT)
+    _, error = process.communicate(timeout=120)
+    stopped_after = time.perf_counter() - clock
+    stored = len(read_results(out))
+    clock = time.perf_counter()
+    rerun = run_sweep(load_sweep(spec_path), out, workers=0, progress=False)
+    return {"points": points, "stopped_after_s": stopped_after, "exit_code": process.returncode,
+            "message": error.strip().splitlines()[-1] if error.strip() else "",
+            "stored_when_stopped": stored, "rerun_skipped": rerun.done_before,
+            "rerun_ran": rerun.ran, "rerun_s": time.perf_counter() - clock,
+            "rows_after_rerun": len(read_results(out))}
+
+
+def main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--points", type=int, default=10_000)
+    parser.add_argument("--workers", type=int, default=None)
+    parser.add_argument("--skip-campaign", action="store_true")
+    parser.add_argument("--skip-kill", action="store_true")
+    parser.add_argument("--out", default=str(ROOT / "benchmarks" / "sweep.json"))
+    arguments = parser.parse_args(argv)
+    results: dict[str, object] = {"load_average_start": os.getloadavg()}
+    with tempfile.TemporaryDirectory() as temporary:
+        folder = Path(temporary)
+        results["point_cost_one_core"] = cost = point_cost()
+        print("one core, new design per point (normal): " + ", ".join(
+            f"{k} {v:.1f}" for k, v in cost.items()), flush=True)
+        results["normal_sweep"] = sweep = normal_sweep(folder, arguments.points,
+                                                       arguments.workers)
+        print(f"normal sweep: {sweep['points']} points in {sweep['wall_s']:.1f} s on "
+              f"{sweep['workers']} workers: {sweep['points_per_s']:.1f} points/s, "
+              f"{sweep['points_per_s_per_core']:.1f} per core; in a worker a point takes "
+              f"{1e3 * sweep['worker_run_s_median']:.0f} ms wall, "
+              f"{1e3 * sweep['worker_cpu_s_median']:.0f} ms CPU (medians)", flush=True)
+        if not arguments.skip_campaign:
+            results["campaign"] = runs = campaign(folder, arguments.workers)
+            print(f"campaign as a sweep: {runs['runs']} runs in {runs['sweep_wall_s']:.1f} s "
+                  f"({runs['sweep_points_per_s_per_core']:.1f} per s per core); run_batch: "
+                  f"{runs['batch_wall_s']:.1f} s", flush=True)
+        if not arguments.skip_kill:
+            results["kill_resume"] = kill = kill_resume(folder)
+            print(f"kill and resume: stopped after {kill['stopped_after_s']:.1f} s with "
+                  f"{kill['stored_when_stopped']} of {kill['points']} stored "
+                  f"({kill['message']!r}); rerun skipped {kill['rerun_skipped']}, ran "
+                  f"{kill['rerun_ran']} in {kill['rerun_s']:.1f} s -> "
+                  f"{kill['rows_after_rerun']} rows", flush=True)
+    results["load_average_end"] = os.getloadavg()
+    Path(arguments.out).write_text(json.dumps(results, indent=2))
+    print(f"written: {arguments.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
