@@ -222,7 +222,7 @@ def test_a_killed_sweep_resumes_to_exactly_its_rows(tmp_path) -> None:
     assert process.returncode == 130, error
     assert f"interrupted: {stored} of 40 points done" in error
     # SIGKILL to the driver (no chance to flush): parts already written stay whole.
-    process, _ = _start_and_stop(_sweep_command(path, out, "--serial"), out_after := out,
+    process, _ = _start_and_stop(_sweep_command(path, out, "--serial"), out,
                                  signal.SIGKILL, group=True)
     assert process.returncode == -signal.SIGKILL
     killed = _stored_rows(out)
@@ -407,3 +407,20 @@ def test_radii_example_beats_the_bundled_peak_current(tmp_path) -> None:
     best, bundled = module.main(tmp_path, plot=True, workers=0)
     assert best < 0.7 * bundled
     assert (tmp_path / "radii_map.png").stat().st_size > 10_000
+
+
+def test_series_are_kept_one_run_per_file_on_request(tmp_path) -> None:
+    import xarray as xr
+
+    spec = load_sweep(write_sweep(tmp_path, """
+series = true
+[[values]]
+name = "supply.voltage_V"
+list = [100.0, 110.0]
+"""))
+    outcome = run_sweep(spec, tmp_path / "out", workers=0, progress=False)
+    for _, row in sweep_table(outcome).iterrows():
+        with xr.open_dataset(tmp_path / "out" / "series" / f"{row['key']}.nc",
+                             engine="scipy") as dataset:
+            assert float(abs(dataset["current"]).max()) == pytest.approx(
+                row["peak_current_A"], rel=1e-12)

@@ -102,7 +102,7 @@ class _Evaluator:
     progress: bool = False
 
     def inputs(self, x: np.ndarray) -> dict[str, Any]:
-        return {v.name: (int(round(float(a))) if v.integer else float(a))
+        return {v.name: (round(float(a)) if v.integer else float(a))
                 for v, a in zip(self.spec.values, x, strict=True)}
 
     def evaluate(self, vectors: list[np.ndarray]) -> list[float]:

@@ -173,7 +173,7 @@ def run_sensitivity(path: str | Path, out: str | Path | None = None,
         raise InputError(f"{spec.source}: {error.field}", error.value, error.allowed) from None
     out = Path(out) if out is not None else Path("out") / Path(path).stem
     matrix = samples(spec, settings)
-    points = [spec.point(k, {v.name: (int(round(x)) if v.integer else float(x))
+    points = [spec.point(k, {v.name: (round(float(x)) if v.integer else float(x))
                              for v, x in zip(spec.values, row, strict=True)})
               for k, row in enumerate(matrix)]
     tasks, total, done, keys = plan(points, out, ("*",))

@@ -120,7 +120,7 @@ class Value:
 
     def _cast(self, values: list[Any]) -> list[Any]:
         if self.integer:
-            return [int(round(float(v))) for v in values]
+            return [round(float(v)) for v in values]
         return [float(v) if isinstance(v, np.floating) else v for v in values]
 
     def grid(self) -> list[Any]:
@@ -247,7 +247,7 @@ class SweepSpec:
         if self.sampling == "lhs":
             return qmc.LatinHypercube(d, seed=self.seed).random(self.n_points)
         return qmc.Sobol(d, scramble=True, seed=self.seed).random_base2(
-            int(round(math.log2(self.n_points))))
+            round(math.log2(self.n_points)))
 
     def input_rows(self) -> list[dict[str, Any]]:
         """Each point's inputs by dotted name, in point order."""
@@ -330,9 +330,7 @@ def _value(table: Table, index: int, design_data: dict[str, Any],
         if log and bounds[0] <= 0:
             raise InputError(table.field("range"), bounds, "> 0 at both ends with log = true")
         count = 0
-        if sampling == "grid":
-            count = require_int_range(table.field("count"), table.take("count"), 1, MAX_COUNT)
-        elif "count" in table.data:
+        if sampling == "grid" or "count" in table.data:
             count = require_int_range(table.field("count"), table.take("count"), 1, MAX_COUNT)
         table.finish()
         return Value(name, path, scenario, "range", low=float(bounds[0]),
