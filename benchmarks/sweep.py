@@ -14,8 +14,9 @@ Prints and writes JSON with:
   every core): wall time with the cluster's start-up, and points per second per core;
 - the 1000-run fault campaign as a sweep (``campaign_points`` through the engine), and
   the same campaign through ``switchtwin.batch.run_batch`` (a process pool) to compare;
-- kill and resume: ``switchtwin sweep`` of 300 forward throws in a subprocess, Ctrl-C
-  (SIGINT) part-way; what it stored and said, and the rerun's count and time.
+- kill and resume: ``switchtwin sweep`` of 300 forward throws in a subprocess, stopped
+  by SIGTERM (handled as Ctrl-C) part-way; what it stored and said, and the rerun's
+  count and time.
 
 Timings are wall-clock on a shared 2-core machine (the load average is recorded).
 """
@@ -90,45 +91,63 @@ def point_cost(samples: int = 30) -> dict[str, float]:
     return result
 
 
+def _process_cpu() -> float:
+    import psutil
+
+    times = psutil.Process().cpu_times()
+    return times.user + times.system
+
+
 def normal_sweep(folder: Path, points: int, workers: int | None) -> dict[str, float]:
-    from switchtwin.sweep import load_sweep, run_sweep
+    from switchtwin.sweep import dask_client, load_sweep, run_sweep, sweep_table
 
     spec = load_sweep(write_spec(folder, "normal", points))
-    clock = time.perf_counter()
-    outcome = run_sweep(spec, folder / "normal-store", workers=workers, progress=True)
+    clock, driver = time.perf_counter(), _process_cpu()
+    with dask_client(workers=workers) as client:
+        started = time.perf_counter() - clock
+        before = sum(client.run(_process_cpu).values())
+        outcome = run_sweep(spec, folder / "normal-store", client=client, progress=True)
+        worker_cpu = sum(client.run(_process_cpu).values()) - before
     wall = time.perf_counter() - clock
+    driver = _process_cpu() - driver
     assert outcome.ran == points and outcome.failed == 0
-    from switchtwin.sweep import sweep_table
-
     table = sweep_table(outcome)
     return {"points": points, "workers": outcome.workers, "wall_s": wall,
+            "cluster_start_s": started, "engine_wall_s": outcome.wall_s,
+            "points_per_s": points / wall,
+            "points_per_s_per_core": points / wall / outcome.workers,
             "worker_run_s_median": float(table["run_s"].median()),
             "worker_cpu_s_median": float(table["cpu_s"].median()),
-            "worker_cpu_s_total": float(table["cpu_s"].sum()),
-            "engine_wall_s": outcome.wall_s, "points_per_s": points / wall,
-            "points_per_s_per_core": points / wall / outcome.workers,
+            "worker_process_cpu_per_point_ms": 1e3 * worker_cpu / points,
+            "driver_cpu_per_point_ms": 1e3 * driver / points,
+            "points_per_cpu_s": points / (worker_cpu + driver),
             "parts": len(outcome.parts)}
 
 
 def campaign(folder: Path, workers: int | None) -> dict[str, float]:
     from switchtwin.batch import fault_campaign, run_batch
     from switchtwin.design import load_design
-    from switchtwin.sweep import plan, run_tasks
+    from switchtwin.sweep import dask_client, plan, run_tasks
     from switchtwin.sweep.campaign import campaign_points
 
     points = campaign_points()
-    clock = time.perf_counter()
-    tasks, total, done, _ = plan(points, folder / "campaign-store")
-    outcome = run_tasks(tasks, folder / "campaign-store", total, done, workers=workers,
-                        progress=True)
+    clock, driver = time.perf_counter(), _process_cpu()
+    with dask_client(workers=workers) as client:
+        before = sum(client.run(_process_cpu).values())
+        tasks, total, done, _ = plan(points, folder / "campaign-store")
+        outcome = run_tasks(tasks, folder / "campaign-store", total, done, client=client,
+                            progress=True)
+        worker_cpu = sum(client.run(_process_cpu).values()) - before
     sweep_wall = time.perf_counter() - clock
+    driver = _process_cpu() - driver
     cases = fault_campaign(load_design())
     clock = time.perf_counter()
     rows = run_batch(cases, processes=workers)
     batch_wall = time.perf_counter() - clock
     return {"runs": len(points), "workers": outcome.workers, "sweep_wall_s": sweep_wall,
             "sweep_points_per_s_per_core": len(points) / sweep_wall / outcome.workers,
-            "failed": outcome.failed, "batch_wall_s": batch_wall, "batch_runs": len(rows)}
+            "failed": outcome.failed, "points_per_cpu_s": len(points) / (worker_cpu + driver),
+            "batch_wall_s": batch_wall, "batch_runs": len(rows)}
 
 
 def kill_resume(folder: Path, points: int = 300) -> dict[str, object]:
@@ -144,7 +163,7 @@ def kill_resume(folder: Path, points: int = 300) -> dict[str, object]:
     clock = time.perf_counter()
     while process.poll() is None and len(list(parts.glob("part-*.parquet"))) < 3:
         time.sleep(0.05)
-    process.send_signal(signal.SIGINT)
+    process.send_signal(signal.SIGTERM)      # as Ctrl-C (SIGINT is ignored in background jobs)
     _, error = process.communicate(timeout=120)
     stopped_after = time.perf_counter() - clock
     stored = len(read_results(out))
@@ -177,11 +196,15 @@ def main(argv: list[str]) -> int:
               f"{sweep['workers']} workers: {sweep['points_per_s']:.1f} points/s, "
               f"{sweep['points_per_s_per_core']:.1f} per core; in a worker a point takes "
               f"{1e3 * sweep['worker_run_s_median']:.0f} ms wall, "
-              f"{1e3 * sweep['worker_cpu_s_median']:.0f} ms CPU (medians)", flush=True)
+              f"{1e3 * sweep['worker_cpu_s_median']:.0f} ms CPU (medians); CPU per point: "
+              f"workers {sweep['worker_process_cpu_per_point_ms']:.1f} ms, driver and "
+              f"scheduler {sweep['driver_cpu_per_point_ms']:.1f} ms "
+              f"({sweep['points_per_cpu_s']:.1f} points per CPU second)", flush=True)
         if not arguments.skip_campaign:
             results["campaign"] = runs = campaign(folder, arguments.workers)
             print(f"campaign as a sweep: {runs['runs']} runs in {runs['sweep_wall_s']:.1f} s "
-                  f"({runs['sweep_points_per_s_per_core']:.1f} per s per core); run_batch: "
+                  f"({runs['sweep_points_per_s_per_core']:.1f} per s per core, "
+                  f"{runs['points_per_cpu_s']:.1f} per CPU second); run_batch: "
                   f"{runs['batch_wall_s']:.1f} s", flush=True)
         if not arguments.skip_kill:
             results["kill_resume"] = kill = kill_resume(folder)

@@ -81,4 +81,7 @@ def read_results(out: str | Path):
         return pd.DataFrame(columns=["key", "point", "scenario", "status", "error"])
     table = pd.concat(frames, ignore_index=True)
     table = table.drop_duplicates("key", keep="last")
+    for verdict in ("passed", "throw_completed"):       # absent if every run failed
+        if verdict not in table:
+            table[verdict] = False
     return table.sort_values(["point", "scenario"], kind="stable").reset_index(drop=True)
