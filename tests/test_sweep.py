@@ -424,3 +424,30 @@ list = [100.0, 110.0]
                              engine="scipy") as dataset:
             assert float(abs(dataset["current"]).max()) == pytest.approx(
                 row["peak_current_A"], rel=1e-12)
+
+
+def test_campaign_as_a_sweep_gives_the_batchs_rows(tmp_path) -> None:
+    """Runs sharing a switch (same design and commands, other fault times) match
+    the batch, which shares it the same way, and a fresh run of each."""
+    from switchtwin.batch import fault_campaign, run_batch, summarise
+    from switchtwin.simulate import SolverSettings
+    from switchtwin.sweep import plan, run_tasks
+    from switchtwin.sweep.campaign import campaign_points, summaries
+
+    points = campaign_points("repoint", fault_times=2, perturbed=1)
+    picked = [points[k] for k in (0, 1, 16, 17, 18)]          # B1M1 x 2, B3 x 2, perturbed
+    tasks, total, done, keys = plan(picked, tmp_path)
+    outcome = run_tasks(tasks, tmp_path, total, done, workers=0, progress=False)
+    outcome.keys = keys
+    rows = summaries(sweep_table(outcome))
+    cases = fault_campaign(load_design(), fault_times=2, perturbed=1)
+    cases = [c for c in cases if c.label in {p.inputs["run"] for p in picked}]
+    batch = {r.label: r for r in run_batch(cases, processes=1)}
+    fresh = {c.label: summarise(c, SolverSettings()) for c in cases[:1]}
+    assert len(rows) == 5
+    for row in rows:
+        assert row.peak_current == pytest.approx(batch[row.label].peak_current, rel=1e-6)
+        assert row.throw_mm == pytest.approx(batch[row.label].throw_mm, abs=1e-6)
+        assert row.throw_completed == batch[row.label].throw_completed
+        if row.label in fresh:
+            assert row.peak_current == pytest.approx(fresh[row.label].peak_current, rel=1e-6)

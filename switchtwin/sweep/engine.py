@@ -76,6 +76,11 @@ def plan(points: Iterable[Point], out: str | Path, metrics: tuple[str, ...] = ("
     return tasks, total, done, keys
 
 
+#: Dask setting of the workers' statistical profiler (off on the clusters started here;
+#: ``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False`` for ``dask worker``).
+WORKER_PROFILE = "distributed.worker.profile.enabled"
+
+
 class _Stop(KeyboardInterrupt):
     """SIGTERM, turned into an interrupt so the rows in hand are flushed."""
 
@@ -113,9 +118,14 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
         finally:
             client.close()
         return
+    import dask
+
     count = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+    # The workers' statistical profiler samples every thread's stack every 10 ms: CPU
+    # taken from the points for a dashboard nobody looks at here.
+    with dask.config.set({WORKER_PROFILE: False}):
+        cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.ERROR)
     client = Client(cluster)
     try:
         yield client

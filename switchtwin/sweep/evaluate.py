@@ -135,10 +135,11 @@ def keep(values: dict[str, Any], patterns: tuple[str, ...]) -> dict[str, Any]:
     return kept
 
 
-#: Switches built in this worker, by design document: a point's scenarios share one,
-#: and a sweep that revisits a design (other scenario values) reuses it.
+#: Switches built in this worker, by design document and controller: a point's
+#: scenarios share one design's parts, and runs of the same design and commands (a
+#: campaign's fault times) share the switch itself.
 _SYSTEMS: OrderedDict[str, Any] = OrderedDict()
-_MAX_SYSTEMS = 4
+_MAX_SYSTEMS = 8
 _READY = False
 
 
@@ -161,19 +162,27 @@ def prepare_worker() -> None:
 
 
 def _system(design: Any, scenario: Any, document_key: str) -> Any:
+    """The switch of ``design`` with ``scenario``'s controller: the very one of an earlier
+    run with the same design and controller (its rest state and packed fast path kept,
+    as a campaign's runs share them), else an earlier switch of the same design with this
+    controller plugged in (parts shared), else a new one."""
     from switchtwin.scenarios import build_controller, scenario_design, scenario_system
 
     chosen = scenario_design(design, scenario)
-    key = f"{document_key}:{chosen.brake}"
-    base = _SYSTEMS.get(key)
-    if base is None:
-        base = scenario_system(design, scenario)
-        _SYSTEMS[key] = base
+    name = scenario.controller or chosen.default_controller
+    design_key = f"{document_key}:{chosen.brake}"
+    key = f"{design_key}:{name}:{scenario.commands!r}"
+    system = _SYSTEMS.get(key)
+    if system is None:
+        sibling = next((s for k, s in _SYSTEMS.items() if k.startswith(design_key + ":")),
+                       None)
+        system = (scenario_system(design, scenario) if sibling is None
+                  else sibling.with_controller(build_controller(chosen, scenario)))
+        _SYSTEMS[key] = system
         if len(_SYSTEMS) > _MAX_SYSTEMS:
             _SYSTEMS.popitem(last=False)
-        return base
     _SYSTEMS.move_to_end(key)
-    return base.with_controller(build_controller(chosen, scenario))
+    return system
 
 
 def _failed(task: Task, name: str, key: str, message: str, seconds: float) -> dict[str, Any]:
