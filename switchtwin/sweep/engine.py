@@ -125,7 +125,7 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
     # taken from the points for a dashboard nobody looks at here.
     with dask.config.set({WORKER_PROFILE: False}):
         cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR)
+                               dashboard_address=None, silence_logs=logging.CRITICAL)
     client = Client(cluster)
     try:
         yield client
