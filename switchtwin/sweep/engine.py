@@ -1,0 +1,271 @@
+"""Running a sweep's points: on a Dask cluster (local or existing) or in this process.
+
+Without a scheduler address, a ``LocalCluster`` with one single-threaded worker process
+per core is started (and stopped at the end); ``scheduler="tcp://HOST:PORT"`` runs on an
+existing cluster (``dask scheduler`` and ``dask worker ADDRESS --nthreads 1`` with
+switchtwin installed on each worker); ``workers=0`` runs every point here, serially.
+
+Points go out a few per worker at a time; rows come back as points complete and are
+flushed to new Parquet parts (:mod:`switchtwin.sweep.store`) every ``flush_seconds``,
+so stopping a sweep (Ctrl-C, SIGTERM, a killed worker or driver) loses only the points
+in flight and the rows not yet flushed.  A rerun skips the keys already stored.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import signal
+import sys
+import time
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from switchtwin.sweep.evaluate import Task, evaluate, run_key
+from switchtwin.sweep.spec import Point
+from switchtwin.sweep.store import SERIES, done_keys, write_part
+
+
+@dataclass
+class SweepOutcome:
+    """What a run of a sweep did."""
+
+    out: Path
+    points: int                 # points in the sweep
+    done_before: int            # points already stored when it started
+    ran: int = 0                # points completed by this run
+    failed: int = 0             # of those, points with a failed row
+    interrupted: bool = False
+    in_flight_lost: int = 0     # points running when it was stopped
+    lost: int = 0               # points whose worker died (Dask gave up on them)
+    wall_s: float = 0.0
+    workers: int = 0
+    parts: list[Path] = field(default_factory=list)
+    keys: list[str] = field(default_factory=list, repr=False)   # every run of the sweep
+
+    @property
+    def done(self) -> int:
+        """Points stored now."""
+        return self.done_before + self.ran
+
+
+def plan(points: Iterable[Point], out: str | Path, metrics: tuple[str, ...] = ("*",),
+         series: bool = False, settings: Any = None, retry_failed: bool = False
+         ) -> tuple[list[Task], int, int, list[str]]:
+    """The tasks still to run (each point's scenarios not stored yet, once each: a sample
+    may repeat a point), the number of points, the number already done and every run's
+    key, in point order (one per scenario)."""
+    stored = done_keys(out, include_failed=not retry_failed)
+    series_folder = str(Path(out) / SERIES) if series else None
+    tasks, total, done, keys = [], 0, 0, []
+    for point in points:
+        total += 1
+        runs = tuple((s.name, s.data, run_key(point.design, s.data, settings))
+                     for s in point.scenarios)
+        keys += [run[2] for run in runs]
+        missing = tuple(run for run in runs if run[2] not in stored)
+        stored.update(run[2] for run in missing)     # a point repeated later is not rerun
+        if not missing:
+            done += 1
+            continue
+        tasks.append(Task(point.index, point.inputs, point.design, point.design_source,
+                          missing, metrics, series_folder, settings))
+    return tasks, total, done, keys
+
+
+#: Dask setting of the workers' statistical profiler (off on the clusters started here;
+#: ``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False`` for ``dask worker``).
+WORKER_PROFILE = "distributed.worker.profile.enabled"
+
+
+class _Stop(KeyboardInterrupt):
+    """SIGTERM, turned into an interrupt so the rows in hand are flushed."""
+
+
+@contextlib.contextmanager
+def _terminate_as_interrupt() -> Iterator[None]:
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        raise _Stop()
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+@contextlib.contextmanager
+def dask_client(scheduler: str | None = None, workers: int | None = None) -> Iterator[Any]:
+    """A Dask client: on ``scheduler``, or on a new LocalCluster of ``workers``
+    single-threaded worker processes (default: one per core), closed afterwards."""
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        from switchtwin.errors import SwitchtwinError
+
+        try:
+            client = Client(scheduler, timeout="30s")
+        except (OSError, TimeoutError) as error:
+            raise SwitchtwinError(f"cannot reach the Dask scheduler at {scheduler!r} "
+                                  f"(started with `dask scheduler`?): {error}") from None
+        try:
+            try:
+                client.wait_for_workers(1, timeout=60)
+            except TimeoutError:
+                raise SwitchtwinError(f"the Dask scheduler at {scheduler!r} has no workers "
+                                      f"after 60 s (start them with `dask worker "
+                                      f"{scheduler}`)") from None
+            yield client
+        finally:
+            client.close()
+        return
+    import dask
+
+    count = workers or os.cpu_count() or 1
+    # The workers' statistical profiler samples every thread's stack every 10 ms: CPU
+    # taken from the points for a dashboard nobody looks at here.
+    with dask.config.set({WORKER_PROFILE: False}):
+        cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.CRITICAL)
+    client = Client(cluster)
+    try:
+        yield client
+    finally:
+        client.close()
+        cluster.close()
+
+
+def worker_count(client: Any) -> int:
+    """Threads of the cluster behind ``client`` (one point each at a time)."""
+    workers = client.scheduler_info()["workers"].values()
+    return max(1, sum(int(w.get("nthreads", 1)) for w in workers))
+
+
+def run_tasks(tasks: list[Task], out: str | Path, total: int, done_before: int = 0,
+              scheduler: str | None = None, workers: int | None = None,
+              progress: bool = True, flush_seconds: float = 1.0,
+              client: Any = None, on_rows: Callable[[list[dict[str, Any]]], None] | None = None
+              ) -> SweepOutcome:
+    """Run ``tasks`` and store their rows in ``out`` (module docstring).
+
+    ``client`` runs on an open Dask client (and leaves it open); otherwise ``workers =
+    0`` runs here, else on ``scheduler`` or a LocalCluster.  ``on_rows`` sees each
+    point's rows as they come."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    outcome = SweepOutcome(out, total, done_before)
+    start = time.perf_counter()
+    buffer: list[dict[str, Any]] = []
+    last_flush = time.perf_counter()
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, initial=done_before, unit="pt", disable=not progress,
+               file=sys.stderr, dynamic_ncols=True, smoothing=0.1)
+
+    def flush() -> None:
+        nonlocal buffer, last_flush
+        part = write_part(out, buffer)
+        if part is not None:
+            outcome.parts.append(part)
+        buffer = []
+        last_flush = time.perf_counter()
+
+    def take(rows: list[dict[str, Any]]) -> None:
+        buffer.extend(rows)
+        outcome.ran += 1
+        if any(row["status"] != "ok" for row in rows):
+            outcome.failed += 1
+        if on_rows is not None:
+            on_rows(rows)
+        bar.update(1)
+        bar.set_postfix(failed=outcome.failed, refresh=False)
+        if time.perf_counter() - last_flush >= flush_seconds:
+            flush()
+
+    in_flight = 0
+    try:
+        with _terminate_as_interrupt():
+            if not tasks:
+                pass
+            elif client is None and workers == 0:
+                outcome.workers = 1
+                for task in tasks:
+                    in_flight = 1
+                    take(evaluate(task))
+                    in_flight = 0
+            elif client is not None:
+                in_flight = _run_on(client, tasks, take, outcome)
+            else:
+                with dask_client(scheduler, workers) as own:
+                    in_flight = _run_on(own, tasks, take, outcome)
+    except KeyboardInterrupt:
+        outcome.interrupted = True
+        outcome.in_flight_lost = max(in_flight, outcome.in_flight_lost)
+    finally:
+        flush()
+        bar.close()
+        outcome.wall_s = time.perf_counter() - start
+    return outcome
+
+
+def chunk_size(tasks: int, workers: int) -> int:
+    """Points per Dask task: enough to make the scheduler's round trip (a few ms) small
+    against the runs, few enough to keep every worker busy to the end and to lose
+    little when stopped: at most 8, and at least 4 chunks per worker."""
+    return max(1, min(8, tasks // (4 * workers)))
+
+
+def _run_on(client: Any, tasks: list[Task], take: Callable[[list[dict[str, Any]]], None],
+            outcome: SweepOutcome) -> int:
+    from distributed import as_completed
+
+    from switchtwin.sweep.evaluate import evaluate_chunk, prepare_worker
+
+    outcome.workers = worker_count(client)
+    client.run(prepare_worker)
+    size = chunk_size(len(tasks), outcome.workers)
+    chunks = iter([tasks[k:k + size] for k in range(0, len(tasks), size)])
+    window = 2 * outcome.workers + 1
+    running: dict[Any, list[Task]] = {}
+    completed = as_completed()
+
+    def submit() -> bool:
+        chunk = next(chunks, None)
+        if chunk is None:
+            return False
+        future = client.submit(evaluate_chunk, chunk, pure=False)
+        running[future] = chunk
+        completed.add(future)
+        return True
+
+    for _ in range(window):
+        if not submit():
+            break
+    try:
+        for future in completed:
+            chunk = running.pop(future)
+            try:
+                results = future.result()
+            except Exception:       # a killed worker, a lost connection: not stored,
+                outcome.lost += len(chunk)      # so a rerun runs the points again
+                submit()
+                continue
+            for rows in results:
+                take(rows)
+            submit()
+    except KeyboardInterrupt:
+        outcome.in_flight_lost = sum(len(chunk) for chunk in running.values())
+        for future in running:
+            future.cancel()
+        raise
+    return 0
