@@ -103,7 +103,8 @@ class Assembly:
                  rail_basis: str | None = None, n_external: int = 0) -> None:
         self.design = design
         self.rail_basis = rail_basis or design.model.rail_basis
-        self.bodies = tuple(self._body(spec) for spec in design.rails)
+        built: dict = {}
+        self.bodies = tuple(self._body(spec, built) for spec in design.rails)
         rail_index = {body.name: r for r, body in enumerate(self.bodies)}
         self.ports: list[Port] = []
         port_of: dict[tuple[str, str], int] = {}
@@ -148,18 +149,24 @@ class Assembly:
         self.packed = self._pack()
 
     # -- bodies and layout --------------------------------------------------------------------
-    def _body(self, spec) -> Body:
+    def _body(self, spec, built: dict) -> Body:
+        """Rail ``spec`` as a body; identical rails with identical ports share one FE model
+        and basis (``built``: what this assembly made already)."""
         design = self.design
-        fe_rail = spec.rail.build()
-        damping = fe_rail.rayleigh_damping(spec.rail.damping.ratio_first_lateral,
-                                           spec.rail.damping.ratio_first_vertical)
-        bearers = [b for b in design.bearers if spec.name in b.rails]
-        nodes = [fe_rail.node_at(b.position) for b in bearers]
-        if self.rail_basis == "full":
-            modal = ModalRail.full(fe_rail, nodes, damping)
-        else:
-            modal = ModalRail.reduced(fe_rail, nodes, damping, design.model.low_modes)
-        return Body(spec.name, fe_rail, modal, tuple(nodes), tuple(b.name for b in bearers))
+        bearers = tuple(b for b in design.bearers if spec.name in b.rails)
+        key = (spec.rail, tuple(b.position for b in bearers))
+        if key not in built:
+            fe_rail = spec.rail.build()
+            damping = fe_rail.rayleigh_damping(spec.rail.damping.ratio_first_lateral,
+                                               spec.rail.damping.ratio_first_vertical)
+            nodes = tuple(fe_rail.node_at(b.position) for b in bearers)
+            if self.rail_basis == "full":
+                modal = ModalRail.full(fe_rail, list(nodes), damping)
+            else:
+                modal = ModalRail.reduced(fe_rail, list(nodes), damping, design.model.low_modes)
+            built[key] = (fe_rail, modal, nodes)
+        fe_rail, modal, nodes = built[key]
+        return Body(spec.name, fe_rail, modal, nodes, tuple(b.name for b in bearers))
 
     def _layout(self) -> None:
         """State indices: each rail's q then q', then each unit's states, then any
