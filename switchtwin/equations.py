@@ -600,12 +600,13 @@ def full_jacobian(t, x, jac, sw, mode, drifts, inputs, work):
 
 @njit(cache=True, error_model="numpy")
 def sample_outputs(times, states, segment, modes, drifts, inputs, sw, work, port_u, port_v,
-                   con_out, torque, voltage, friction, gearhead):
+                   con_out, torque, voltage, friction, gearhead, pins):
     """What a run's samples show (for labelling results), from times (n,), states (n, N)
     and each sample's segment (n,); ``modes`` (segments, D, 4), ``drifts`` rows (segment,
     drive, parameter, start, factor, duration), ``inputs`` (segments, D, 4).  Writes port
     displacements and velocities (n, P), connector outputs (n, C, 5), load torques,
-    applied voltages, friction torques and gearhead torques (n, D)."""
+    applied voltages, friction torques and gearhead torques (n, D), and the pin position
+    (y, z) of each pin connector's cam (n, C, 2; 0 for other connectors)."""
     sw_cascade, con_kind, drive_par, unit_state = sw.cascade, sw.con_kind, sw.drive_par, sw.unit_state
     work_con_out, local, work_port_u, work_port_v = work.con_out, work.local, work.port_u, work.port_v
     work_torque, unit_jac = work.torque, work.unit_jac
@@ -628,6 +629,13 @@ def sample_outputs(times, states, segment, modes, drifts, inputs, sw, work, port
         for c in range(con_kind.size):
             for i in range(5):
                 con_out[row, c, i] = work_con_out[c, i]
+            d = sw.con_drive[c]
+            if con_kind[c] == PIN_IN_SLOT or con_kind[c] == PAPER_PIN:
+                pin = cam.crank(x[unit_state[d, U_TC]], sw.con_par[c, CAM_AY],
+                                sw.con_par[c, CAM_AZ], sw.con_par[c, CAM_CLEARANCE])
+                pins[row, c, 0], pins[row, c, 1] = pin[0], pin[1]
+            else:
+                pins[row, c, 0], pins[row, c, 1] = 0.0, 0.0
         command = unit_command(times[row], sw.steps, sw.command_par)
         for d in range(unit_state.shape[0]):
             for i in range(size):

@@ -403,11 +403,12 @@ class SwitchSystem:
         con_out = np.empty((n, n_con, 5))
         torque, voltage = np.empty((n, n_units)), np.empty((n, n_units))
         friction, gearhead = np.empty((n, n_units)), np.empty((n, n_units))
+        pins = np.empty((n, n_con, 2))
         eq.sample_outputs(np.ascontiguousarray(times, dtype=float),
                           np.ascontiguousarray(states, dtype=float),
                           np.ascontiguousarray(segment, dtype=np.int64), packed, drifts,
                           inputs, sw, self.work, port_u, port_v, con_out, torque, voltage,
-                          friction, gearhead)
+                          friction, gearhead, pins)
         index = self._node_index
 
         def per_node(values: NDArray, selector: NDArray) -> NDArray:
@@ -423,7 +424,8 @@ class SwitchSystem:
         pin = index["pin"]
         pin_force_y = np.where(pin >= 0, con_out[:, pin, 0], 0.0)
         pin_force_z = np.where(pin >= 0, con_out[:, pin, 1], 0.0)
-        pin_y, pin_z = self._pin_positions(states)
+        pin_y = np.where(pin >= 0, pins[:, pin, 0], np.nan)
+        pin_z = np.where(pin >= 0, pins[:, pin, 1], np.nan)
         deck = np.where(index["deck"] >= 0, con_out[:, index["deck"], 1], 0.0)
         deck = np.where(port >= 0, deck, np.nan)
         hopper = index["hopper"]
@@ -442,15 +444,6 @@ class SwitchSystem:
                                   node_fy, node_fz)
         return {"interaction": interaction, "voltage": voltage, "friction_torque": friction,
                 "gearhead_torque": gearhead, "load_torque": torque}
-
-    def _pin_positions(self, states: NDArray) -> tuple[NDArray, NDArray]:
-        theta = states[:, self.layout.unit_state[:, CAM_ANGLE]]
-        units = self.assembly.units
-        ay = np.array([u.cam_lateral_radius for u in units])
-        az = np.array([u.cam_vertical_radius for u in units])
-        clearance = np.array([u.cam_clearance for u in units])
-        values = np.vectorize(_crank, otypes=[float] * 6)(theta, ay, az, clearance)
-        return values[0], values[1]
 
     def applied_voltages(self, times: NDArray, x: NDArray, mode: DriveMode) -> NDArray:
         """The applied voltage at each of ``times`` (n,) for states ``x`` (n, N) [V]."""
