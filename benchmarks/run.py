@@ -143,7 +143,7 @@ def kernel_profile(design, scenario=None) -> dict[str, float]:
 
     @njit
     def loop(part, count, x, sw, mode, drifts, inputs, work, fw, half):
-        sw, work, fw = (wmethod._borrow_packed(sw), wmethod._borrow_work(work),
+        sw, work, fw = (eq.borrow_packed(sw), eq.borrow_work(work),
                         wmethod._borrow_factors(fw))
         out, z = np.zeros(x.size), np.zeros(x.size)
         eq.local_jacobians(1.7, x, sw, mode, drifts, inputs, work, half)

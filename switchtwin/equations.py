@@ -33,7 +33,9 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from switchtwin.control.cascade import cascade
 from switchtwin.control.command import sigmoid_command
@@ -153,6 +155,53 @@ def work_for(sw: Packed) -> Work:
     return Work(np.zeros(n_dofs), np.zeros(n_dofs), np.zeros(n_dofs), np.zeros(n_units),
                 np.zeros((n_con, 5)), np.zeros((n_con, 5, 10)), np.zeros((n_units, 8, 9)),
                 np.zeros((5, 6)), np.zeros((2, 9)), np.zeros(n_units))
+
+
+# -- borrowed arrays: no reference counting in the hot loops -----------------------------------
+# Every compiled call that takes an array, or takes one out of a tuple, increments and
+# decrements its reference count atomically: sampled with perf, those two instructions
+# were 37 % of a step.  Inside one call of a loop over steps or samples the arrays are
+# owned by its caller, so the loop runs on borrowed views of them (the same data, no owner
+# to count), made once per call.
+@intrinsic
+def borrowed(typingctx, array):
+    """A view of ``array`` that owns nothing (no reference count): valid while its owner
+    lives, which the caller of :func:`integrate_segment` guarantees."""
+    if not isinstance(array, types.Array):
+        return None
+
+    def codegen(context, builder, signature, arguments):
+        source = context.make_array(signature.args[0])(context, builder, value=arguments[0])
+        view = context.make_array(signature.return_type)(context, builder)
+        view.data, view.shape, view.strides = source.data, source.shape, source.strides
+        view.itemsize, view.nitems = source.itemsize, source.nitems
+        view.meminfo = cgutils.get_null_value(view.meminfo.type)
+        view.parent = cgutils.get_null_value(view.parent.type)
+        return view._getvalue()
+
+    return array(array), codegen
+
+
+@njit(cache=True)
+def borrow_packed(sw):
+    return Packed(borrowed(sw.omega2), borrowed(sw.mode_damping), borrowed(sw.gravity),
+                     borrowed(sw.mode_q), borrowed(sw.mode_v), borrowed(sw.rail_modes),
+                     borrowed(sw.rail_dofs), borrowed(sw.rail_active), borrowed(sw.dof_rail),
+                     borrowed(sw.shape), borrowed(sw.dof_fold), borrowed(sw.con_kind),
+                     borrowed(sw.con_port), borrowed(sw.con_drive), borrowed(sw.con_par),
+                     borrowed(sw.con_active), borrowed(sw.unit_state), borrowed(sw.drive_par),
+                     borrowed(sw.gain_par), borrowed(sw.unit_active), borrowed(sw.unit_fold),
+                     borrowed(sw.unit_con_ptr), borrowed(sw.unit_con), borrowed(sw.pair_a),
+                     borrowed(sw.pair_b), borrowed(sw.mirror_src), borrowed(sw.mirror_dst),
+                     borrowed(sw.steps), borrowed(sw.command_par), sw.cascade)
+
+
+@njit(cache=True)
+def borrow_work(work):
+    return Work(borrowed(work.port_u), borrowed(work.port_v), borrowed(work.port_f),
+                   borrowed(work.torque), borrowed(work.con_out), borrowed(work.con_jac),
+                   borrowed(work.unit_jac), borrowed(work.cascade_jac), borrowed(work.local),
+                   borrowed(work.voltage))
 
 
 # -- rails and ports ----------------------------------------------------------------------
@@ -607,6 +656,13 @@ def sample_outputs(times, states, segment, modes, drifts, inputs, sw, work, port
     displacements and velocities (n, P), connector outputs (n, C, 5), load torques,
     applied voltages, friction torques and gearhead torques (n, D), and the pin position
     (y, z) of each pin connector's cam (n, C, 2; 0 for other connectors)."""
+    sw, work = borrow_packed(sw), borrow_work(work)
+    states, modes, drifts, inputs = (borrowed(states), borrowed(modes), borrowed(drifts),
+                                     borrowed(inputs))
+    port_u, port_v, con_out = borrowed(port_u), borrowed(port_v), borrowed(con_out)
+    torque, voltage, friction = borrowed(torque), borrowed(voltage), borrowed(friction)
+    gearhead, pins, times, segment = (borrowed(gearhead), borrowed(pins), borrowed(times),
+                                      borrowed(segment))
     sw_cascade, con_kind, drive_par, unit_state = sw.cascade, sw.con_kind, sw.drive_par, sw.unit_state
     work_con_out, local, work_port_u, work_port_v = work.con_out, work.local, work.port_u, work.port_v
     work_torque, unit_jac = work.torque, work.unit_jac

@@ -35,9 +35,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, types
-from numba.core import cgutils
-from numba.extending import intrinsic
+from numba import njit
 
 from switchtwin import equations as eq
 
@@ -432,62 +430,16 @@ def solve(mu, b, z, sw, work, fw, half):
         eq.mirror(z, sw.mirror_src, sw.mirror_dst)
 
 
-# -- borrowed arrays: no reference counting in the hot loop -----------------------------------
-# Every compiled call that takes an array, or takes one out of a tuple, increments and
-# decrements its reference count atomically: sampled with perf, those two instructions
-# were 37 % of a step.  Inside one :func:`integrate_segment` call the arrays are owned by
-# its caller, so the loop runs on borrowed views of them (the same data, no owner to
-# count), made once per segment.
-@intrinsic
-def borrowed(typingctx, array):
-    """A view of ``array`` that owns nothing (no reference count): valid while its owner
-    lives, which the caller of :func:`integrate_segment` guarantees."""
-    if not isinstance(array, types.Array):
-        return None
-
-    def codegen(context, builder, signature, arguments):
-        source = context.make_array(signature.args[0])(context, builder, value=arguments[0])
-        view = context.make_array(signature.return_type)(context, builder)
-        view.data, view.shape, view.strides = source.data, source.shape, source.strides
-        view.itemsize, view.nitems = source.itemsize, source.nitems
-        view.meminfo = cgutils.get_null_value(view.meminfo.type)
-        view.parent = cgutils.get_null_value(view.parent.type)
-        return view._getvalue()
-
-    return array(array), codegen
-
-
-@njit(cache=True)
-def _borrow_packed(sw):
-    return eq.Packed(borrowed(sw.omega2), borrowed(sw.mode_damping), borrowed(sw.gravity),
-                     borrowed(sw.mode_q), borrowed(sw.mode_v), borrowed(sw.rail_modes),
-                     borrowed(sw.rail_dofs), borrowed(sw.rail_active), borrowed(sw.dof_rail),
-                     borrowed(sw.shape), borrowed(sw.dof_fold), borrowed(sw.con_kind),
-                     borrowed(sw.con_port), borrowed(sw.con_drive), borrowed(sw.con_par),
-                     borrowed(sw.con_active), borrowed(sw.unit_state), borrowed(sw.drive_par),
-                     borrowed(sw.gain_par), borrowed(sw.unit_active), borrowed(sw.unit_fold),
-                     borrowed(sw.unit_con_ptr), borrowed(sw.unit_con), borrowed(sw.pair_a),
-                     borrowed(sw.pair_b), borrowed(sw.mirror_src), borrowed(sw.mirror_dst),
-                     borrowed(sw.steps), borrowed(sw.command_par), sw.cascade)
-
-
-@njit(cache=True)
-def _borrow_work(work):
-    return eq.Work(borrowed(work.port_u), borrowed(work.port_v), borrowed(work.port_f),
-                   borrowed(work.torque), borrowed(work.con_out), borrowed(work.con_jac),
-                   borrowed(work.unit_jac), borrowed(work.cascade_jac), borrowed(work.local),
-                   borrowed(work.voltage))
-
-
+# -- borrowed arrays (see :func:`switchtwin.equations.borrowed`) -------------------------------
 @njit(cache=True)
 def _borrow_factors(fw):
-    return Factors(borrowed(fw.fac), borrowed(fw.flex), borrowed(fw.unit_lu),
-                   borrowed(fw.unit_piv), borrowed(fw.unit_w), borrowed(fw.m_mat),
-                   borrowed(fw.n_mat), borrowed(fw.port_a), borrowed(fw.port_piv),
-                   borrowed(fw.system), borrowed(fw.u0), borrowed(fw.v0), borrowed(fw.force),
-                   borrowed(fw.rhs_s), borrowed(fw.y0), borrowed(fw.f0), borrowed(fw.f1),
-                   borrowed(fw.ks), borrowed(fw.estimate), borrowed(fw.stage),
-                   borrowed(fw.y_new), borrowed(fw.f_t), borrowed(fw.flex_mu))
+    return Factors(eq.borrowed(fw.fac), eq.borrowed(fw.flex), eq.borrowed(fw.unit_lu),
+                   eq.borrowed(fw.unit_piv), eq.borrowed(fw.unit_w), eq.borrowed(fw.m_mat),
+                   eq.borrowed(fw.n_mat), eq.borrowed(fw.port_a), eq.borrowed(fw.port_piv),
+                   eq.borrowed(fw.system), eq.borrowed(fw.u0), eq.borrowed(fw.v0), eq.borrowed(fw.force),
+                   eq.borrowed(fw.rhs_s), eq.borrowed(fw.y0), eq.borrowed(fw.f0), eq.borrowed(fw.f1),
+                   eq.borrowed(fw.ks), eq.borrowed(fw.estimate), eq.borrowed(fw.stage),
+                   eq.borrowed(fw.y_new), eq.borrowed(fw.f_t), eq.borrowed(fw.flex_mu))
 
 
 # -- the integrator -------------------------------------------------------------------------
@@ -512,11 +464,11 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
     ``gamma``; ``exponent`` is 1 / (embedded order + 1), the step-size controller's;
     ``filtered`` filters the error estimate through (I - gamma h W)^-1.
     """
-    sw, work, fw = _borrow_packed(sw), _borrow_work(work), _borrow_factors(fw)
-    mode, drifts, inputs = borrowed(mode), borrowed(drifts), borrowed(inputs)
-    y, out_times, out_states = borrowed(y), borrowed(out_times), borrowed(out_states)
-    rtol, atol, stats, stops = borrowed(rtol), borrowed(atol), borrowed(stats), borrowed(stops)
-    tableau = borrowed(tableau)
+    sw, work, fw = eq.borrow_packed(sw), eq.borrow_work(work), _borrow_factors(fw)
+    mode, drifts, inputs = eq.borrowed(mode), eq.borrowed(drifts), eq.borrowed(inputs)
+    y, out_times, out_states = eq.borrowed(y), eq.borrowed(out_times), eq.borrowed(out_states)
+    rtol, atol, stats, stops = eq.borrowed(rtol), eq.borrowed(atol), eq.borrowed(stats), eq.borrowed(stops)
+    tableau = eq.borrowed(tableau)
     n = y.size
     n_stages = tableau.shape[0]
     f0, f1, ks, estimate = fw.f0, fw.f1, fw.ks, fw.estimate
