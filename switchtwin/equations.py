@@ -74,9 +74,10 @@ U_I, U_TM, U_WM, U_TC, U_WC, U_IP, U_IW, U_II = range(8)
 POWERED_, BRAKE_, JAMMED_, FROZEN_ = range(4)
 #: Input columns per drive: voltage (NaN: the controller's), speed reference replacing
 #: the position loop's output (NaN: none), added to it [rad/s], cam-angle command (NaN:
-#: the command profile's).
-IN_VOLTAGE, IN_SPEED_SET, IN_SPEED_ADD, IN_COMMAND = range(4)
-N_INPUTS = 4
+#: the command profile's) as a ramp: its value [rad] at a time [s] and its rate [rad/s]
+#: (a host's samples, joined linearly; the rate feeds the speed feedforward).
+IN_VOLTAGE, IN_SPEED_SET, IN_SPEED_ADD, IN_COMMAND, IN_COMMAND_TIME, IN_COMMAND_RATE = range(6)
+N_INPUTS = 6
 
 
 class Packed(NamedTuple):
@@ -393,7 +394,8 @@ def unit_rates(t, d, s, load_torque, sw_cascade, drive_par, gain_par, mode, drif
     if sw_cascade and not external:
         reference, reference_rate = command[0], command[1]
         if inputs[d, IN_COMMAND] == inputs[d, IN_COMMAND]:
-            reference, reference_rate = inputs[d, IN_COMMAND], 0.0
+            reference_rate = inputs[d, IN_COMMAND_RATE]
+            reference = inputs[d, IN_COMMAND] + reference_rate * (t - inputs[d, IN_COMMAND_TIME])
         demand, rate_p, rate_w, rate_i, _ = cascade(
             gain_par, d, reference, reference_rate, angle_reading, s[U_WM],
             current_reading, s[U_IP], s[U_IW], s[U_II], inputs[d, IN_SPEED_ADD],
@@ -723,7 +725,8 @@ def position_outputs(t, x, sw, mode, inputs, out):
         powered = mode[d, POWERED_] > 0.5
         reference, rate = command[0], command[1]
         if inputs[d, IN_COMMAND] == inputs[d, IN_COMMAND]:
-            reference, rate = inputs[d, IN_COMMAND], 0.0
+            rate = inputs[d, IN_COMMAND_RATE]
+            reference = inputs[d, IN_COMMAND] + rate * (t - inputs[d, IN_COMMAND_TIME])
         out[d] = cascade(gain_par, d, reference, rate, angle, x[s[U_WM]],
                          x[s[U_I]] if powered else 0.0, x[s[U_IP]], x[s[U_IW]], x[s[U_II]],
                          0.0, math.nan, jac)[4]

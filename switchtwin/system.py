@@ -228,7 +228,7 @@ class SwitchSystem:
         self.compiled_controller = cascade is not None
         n = self.layout.n_drives
         self._inputs = np.full((n, eq.N_INPUTS), np.nan)
-        self._inputs[:, eq.IN_SPEED_ADD] = 0.0
+        self._inputs[:, [eq.IN_SPEED_ADD, eq.IN_COMMAND_TIME, eq.IN_COMMAND_RATE]] = 0.0
         self._node_index = self._labels()
 
     # -- labels ---------------------------------------------------------------------------

@@ -1,0 +1,195 @@
+"""Step a switch forward from its present state, with inputs held over each step.
+
+For co-simulation (an FMU, a controller outside the twin): a :class:`Stepper`
+holds the switch's state, time and discrete mode, and :meth:`Stepper.step`
+advances the fast path's W-method from where it is by the host's step, with
+the inputs the host set held over the step; nothing restarts from equilibrium.
+
+Inputs per drive (``inputs="commands"``): the cam-angle command [rad] (the
+twin's own cascade runs inside), each new value joined to the last by a ramp
+over the step, whose slope is the command rate the speed feedforward takes,
+and a power-enable flag; or
+(``inputs="voltages"``) the motor voltage [V] (the cascade is bypassed: the
+host's controller closes the loop), and the same enable flag.  A drive whose
+power is disabled is an open circuit (its current drops to 0), as a power-loss
+fault makes it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from switchtwin import equations as eq
+from switchtwin.control.cascade import CascadedPI
+from switchtwin.control.command import SigmoidCommand
+from switchtwin.design import Design
+from switchtwin.errors import InputError, SwitchtwinError, require_positive
+from switchtwin.fast import FastPath, FastSettings, wmethod
+from switchtwin.parts.drive import CAM_ANGLE, CAM_SPEED, CURRENT
+from switchtwin.system import DriveMode, SwitchSystem
+
+#: What a host may drive the switch with.
+INPUT_KINDS = ("commands", "voltages")
+
+
+@dataclass(frozen=True)
+class StepperState:
+    """A saved state of a :class:`Stepper` (time [s], state vector, mode, inputs, last
+    step [s])."""
+
+    time: float
+    state: NDArray
+    mode: DriveMode
+    inputs: NDArray
+    step: float
+
+
+class Stepper:
+    """A switch advanced step by step by a host (see the module docstring).
+
+    ``controller``: the design's controller whose gains the cascade uses (``inputs =
+    "commands"``).  ``settings``: the fast path's error control (ROS2 is used whatever
+    the drives' state, as a host may cut power at any step).
+    """
+
+    def __init__(self, design: Design, inputs: str = "commands", controller: str | None = None,
+                 settings: FastSettings | None = None) -> None:
+        if inputs not in INPUT_KINDS:
+            raise InputError("inputs", inputs, f"one of {list(INPUT_KINDS)}")
+        self.design = design
+        self.input_kind = inputs
+        chosen = design.controller(controller)
+        cascade = CascadedPI(chosen.gains, SigmoidCommand((), chosen.command_duration, 0.0),
+                             len(design.drives), design.drive.supply_voltage)
+        self.system = SwitchSystem(design, cascade)
+        self.path = FastPath(self.system)
+        self.settings = settings or FastSettings(method="ros2")
+        self.drive_names = self.system.drive_names
+        self.reset()
+
+    # -- state ---------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Back to the static equilibrium at rest, t = 0, every drive powered, commands 0."""
+        self.time = 0.0
+        self.state = self.system.equilibrium()
+        self.mode = self.system.initial_mode()
+        self.inputs = self.system.inputs(0.0).copy()
+        if self.input_kind == "commands":
+            self.inputs[:, eq.IN_COMMAND] = 0.0
+        else:
+            self.inputs[:, eq.IN_VOLTAGE] = 0.0
+        self._step = 1e-4
+        self._pending = None
+        self._tolerances = self.path.tolerances(self.settings)
+
+    def _command_at(self, t: float) -> NDArray:
+        """The command the drives follow at ``t`` [s] (the present ramp)."""
+        return (self.inputs[:, eq.IN_COMMAND]
+                + self.inputs[:, eq.IN_COMMAND_RATE] * (t - self.inputs[:, eq.IN_COMMAND_TIME]))
+
+    def save(self) -> StepperState:
+        """The present state, to :meth:`restore` later."""
+        return StepperState(self.time, self.state.copy(), self.mode, self.inputs.copy(),
+                            self._step)
+
+    def restore(self, saved: StepperState) -> None:
+        self.time, self.state = saved.time, saved.state.copy()
+        self.mode, self.inputs, self._step = saved.mode, saved.inputs.copy(), saved.step
+
+    # -- inputs --------------------------------------------------------------------------
+    def set_commands(self, angles: NDArray, at: float | None = None) -> None:
+        """Each drive's cam-angle command [rad] (``inputs="commands"``) for the time ``at``
+        [s] (default: the end of the next step, when :meth:`step` is told it): the command
+        ramps to it from the last one."""
+        if self.input_kind != "commands":
+            raise InputError("inputs", "commands", 'set with inputs="commands"')
+        self._pending = (self._per_drive(angles, "commands"), at)
+
+    def set_voltages(self, voltages: NDArray) -> None:
+        """Each drive's motor voltage [V] (``inputs="voltages"``), limited to the supply."""
+        if self.input_kind != "voltages":
+            raise InputError("inputs", "voltages", 'set with inputs="voltages"')
+        self.inputs[:, eq.IN_VOLTAGE] = self._per_drive(voltages, "voltages")
+
+    def set_enabled(self, enabled: NDArray) -> None:
+        """Which drives have power; a drive losing it becomes an open circuit."""
+        flags = self._per_drive(enabled, "enabled").astype(bool)
+        cut = self.mode.powered & ~flags
+        if cut.any():
+            self.state = self.state.copy()
+            self.state[self.system.layout.unit_state[cut, CURRENT]] = 0.0
+        engaged = np.where(flags, False, self.mode.brake_engaged | (cut & self.design.brake))
+        self.mode = dataclasses.replace(self.mode, powered=flags, brake_engaged=engaged)
+
+    def _per_drive(self, values: NDArray, name: str) -> NDArray:
+        values = np.asarray(values, dtype=float).ravel()
+        if values.size != len(self.drive_names) or not np.all(np.isfinite(values)):
+            raise InputError(name, values.tolist(),
+                             f"{len(self.drive_names)} finite values, one per drive "
+                             f"({', '.join(self.drive_names)})")
+        return values
+
+    # -- stepping ------------------------------------------------------------------------
+    def step(self, duration: float) -> None:
+        """Advance by ``duration`` [s] with the present inputs held."""
+        duration = require_positive("step", duration, "s")
+        if self._pending is not None:
+            target, at = self._pending
+            at = self.time + duration if at is None else at
+            start = self._command_at(self.time)
+            span = max(at - self.time, 1e-12)
+            self.inputs[:, eq.IN_COMMAND] = start
+            self.inputs[:, eq.IN_COMMAND_TIME] = self.time
+            self.inputs[:, eq.IN_COMMAND_RATE] = (target - start) / span
+            self._pending = None
+        atol, rtol = self._tolerances
+        table, gamma, order = wmethod.W_METHODS[self.settings.method
+                                                if self.settings.method != "auto" else "ros2"]
+        keep, filtered, max_step = self.settings.for_method(
+            self.settings.method if self.settings.method != "auto" else "ros2")
+        packed, drifts = self.mode.packed()
+        stats = np.zeros(wmethod.LIMITED_)
+        state = np.array(self.state, dtype=float)
+        count, step = wmethod.integrate_segment(
+            self.time, self.time + duration, state, min(self._step, duration), np.zeros(0),
+            np.zeros((0, state.size)), 0, rtol, atol, max_step, keep, self.settings.max_steps,
+            self.path.packed, packed, drifts, self.inputs, self.path.work, self.path.factors,
+            stats, False, np.zeros(0), table, gamma, 1.0 / order, filtered)
+        if count < 0 or not np.all(np.isfinite(state)):
+            raise SwitchtwinError(f"the fast path failed in [{self.time:g}, "
+                                  f"{self.time + duration:g}] s")
+        self.state, self.time, self._step = state, self.time + duration, step
+
+    # -- outputs -------------------------------------------------------------------------
+    def outputs(self) -> dict[str, NDArray]:
+        """What the switch shows now (SI): per drive ``cam_angle``, ``cam_speed``,
+        ``current``, ``voltage``, ``pin_force_lateral``, ``pin_force_vertical``; per rail
+        and bearer ``lateral``, ``vertical`` (NaN where a bearer is not on a rail)."""
+        x = self.state[None, :]
+        out = self.system.outputs(np.array([self.time]), x, np.zeros(1, dtype=np.int64),
+                                  [self.mode], [self.inputs])
+        contact = out["interaction"]
+        lay = self.system.layout
+        current = np.where(self.mode.powered, self.state[lay.unit_state[:, CURRENT]], 0.0)
+        return {"cam_angle": self.state[lay.unit_state[:, CAM_ANGLE]],
+                "cam_speed": self.state[lay.unit_state[:, CAM_SPEED]],
+                "current": current, "voltage": out["voltage"][0],
+                "pin_force_lateral": contact.pin_force_lateral[0],
+                "pin_force_vertical": contact.pin_force_vertical[0],
+                "lateral": contact.node_lateral[0], "vertical": contact.node_vertical[0]}
+
+    def throw_complete(self, target: float = np.pi) -> bool:
+        """Whether every powered drive's cam is within 2 % of the step of ``target`` [rad]
+        and the first bearer's rail within 1 mm of its cam throw (or back at 0)."""
+        values = self.outputs()
+        angles = values["cam_angle"][self.mode.powered]
+        if angles.size == 0 or np.any(np.abs(angles - target) > 0.02 * np.pi):
+            return False
+        first = self.design.bearers[0]
+        lateral = values["lateral"][0, 0]
+        expected = 2 * first.cam_radius * (1 - np.cos(target)) / 2
+        return bool(abs(lateral - expected) <= 1e-3)
