@@ -31,6 +31,8 @@ Commands:
              them as the design file's [control] tables
   validate   FE-Rail validation against closed forms and the source paper
   serve      the interactive twin in the browser: edit the design, see the throw
+  fmu        export the switch as an FMI 2.0 co-simulation FMU (pythonfmu), for
+             Simulink, Modelica tools and any FMI host
 
 A DESIGN is "repoint" (bundled) or the path of a design TOML file; a SCENARIO is
 "normal", "single-bearer", "bearer1-fails" or the path of a scenario TOML file.
@@ -344,6 +346,14 @@ def _serve(arguments: argparse.Namespace) -> int:
     return 0
 
 
+def _fmu(arguments: argparse.Namespace) -> int:
+    from switchtwin.fmu import build_fmu
+
+    path = build_fmu(arguments.design, arguments.out, arguments.inputs)
+    print(f"FMU written: {path} (FMI 2.0 co-simulation, inputs: {arguments.inputs})")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="switchtwin", description=DESCRIPTION,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -483,6 +493,18 @@ def build_parser() -> argparse.ArgumentParser:
                        help="address to listen on (default 127.0.0.1: this machine only; "
                        "0.0.0.0 opens it to the network)")
     serve.set_defaults(handler=_serve)
+
+    fmu = commands.add_parser("fmu", help="export the switch as an FMI 2.0 FMU",
+                              description="Write an FMI 2.0 co-simulation FMU of the design "
+                              "(pythonfmu): the host's tool runs it in a Python that has "
+                              "switchtwin installed.")
+    fmu.add_argument("design", nargs="?", default="repoint", help="design name or file")
+    fmu.add_argument("--out", default="switch.fmu", help="FMU file (default switch.fmu)")
+    fmu.add_argument("--inputs", choices=["commands", "voltages"], default="commands",
+                     help="commands (default): each drive's cam-angle command and power "
+                     "flag, the twin's cascade inside; voltages: the motor voltages, the "
+                     "host's controller outside")
+    fmu.set_defaults(handler=_fmu)
     return parser
 
 

@@ -1,0 +1,97 @@
+"""Build the FMU: the slave, the design's TOML text and the input kind, with pythonfmu."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+from switchtwin.design import BUNDLED, parse_design
+from switchtwin.errors import InputError, SwitchtwinError
+from switchtwin.stepper import INPUT_KINDS
+
+#: The design values an FMU exposes as parameters: (variable, TOML path, unit,
+#: description).  ``{bearer}`` stands for each bearer (its cam radius).
+PARAMETERS = (
+    ("supply_voltage", ("supply", "voltage_V"), "V", "supply voltage (the voltage limit)"),
+    ("gear_ratio", ("drive", "gear_ratio"), "1", "gearhead ratio of every drive"),
+    ("motor_resistance", ("drive", "resistance_ohm"), "Ohm", "motor armature resistance"),
+    ("torque_constant", ("drive", "torque_constant_Nm_per_A"), "N.m/A",
+     "motor torque constant"),
+    ("{bearer}.cam_radius", ("bearers", "{index}", "cam_radius_mm"), "mm",
+     "cam radius of bearer {bearer} (throw 2 r, lift r)"),
+    ("contact_stiffness_lateral", ("contact", "stiffness_lateral_N_per_mm"), "N/mm",
+     "lateral stiffness of the cam pin in the hopper slot"),
+    ("contact_stiffness_vertical", ("contact", "stiffness_vertical_N_per_mm"), "N/mm",
+     "vertical stiffness of the cam pin under the hopper"),
+)
+
+SLAVE_MODULE = "switchtwin_slave"
+
+
+def _design_text(name_or_path: str | Path) -> tuple[str, str]:
+    key = str(name_or_path)
+    if key in BUNDLED:
+        return resources.files("switchtwin.designs").joinpath(BUNDLED[key]).read_text(), key
+    path = Path(key)
+    if not path.is_file():
+        raise SwitchtwinError(f"design {key!r} not found: not a bundled design "
+                              f"({', '.join(BUNDLED)}) nor a file")
+    return path.read_text(encoding="utf-8"), path.stem
+
+
+def _parameters(data: dict) -> list[dict]:
+    """The parameter table for a design's data (only the values the file has)."""
+    rows = []
+    for name, path, unit, text in PARAMETERS:
+        if path[0] == "bearers":
+            for index, bearer in enumerate(data["bearers"]):
+                rows.append({"name": name.format(bearer=bearer["name"]),
+                             "path": ["bearers", index, path[2]], "unit": unit,
+                             "description": text.format(bearer=bearer["name"]),
+                             "value": float(bearer[path[2]])})
+            continue
+        table = data
+        for part in path[:-1]:
+            table = table.get(part, {})
+        if path[-1] in table:
+            rows.append({"name": name, "path": list(path), "unit": unit, "description": text,
+                         "value": float(table[path[-1]])})
+    return rows
+
+
+def build_fmu(design: str | Path = "repoint", out: str | Path = "switch.fmu",
+              inputs: str = "commands") -> Path:
+    """Write an FMI 2.0 co-simulation FMU of ``design`` (bundled name or TOML path) to
+    ``out``, its inputs the drives' ``commands`` (with power-enable flags) or
+    ``voltages``.  Returns the FMU's path."""
+    from pythonfmu import FmuBuilder
+
+    if inputs not in INPUT_KINDS:
+        raise InputError("inputs", inputs, f"one of {list(INPUT_KINDS)}")
+    out = Path(out)
+    if out.suffix != ".fmu":
+        raise InputError("out", str(out), "a file name ending in .fmu")
+    text, design_name = _design_text(design)
+    data = tomllib.loads(text)
+    parse_design(data, str(design))                       # a bad design fails here, clearly
+    config = {"inputs": inputs, "design_name": design_name, "parameters": _parameters(data)}
+    with tempfile.TemporaryDirectory(prefix="switchtwin_fmu_") as folder:
+        folder = Path(folder)
+        script = folder / f"{SLAVE_MODULE}.py"
+        shutil.copyfile(Path(__file__).with_name("slave.py"), script)
+        project = folder / "project"
+        project.mkdir()
+        (project / "design.toml").write_text(text, encoding="utf-8")
+        (project / "switchtwin_fmu.json").write_text(json.dumps(config, indent=1),
+                                                     encoding="utf-8")
+        out.parent.mkdir(parents=True, exist_ok=True)
+        built = FmuBuilder.build_FMU(
+            script, dest=out, project_files=[project / "design.toml",
+                                             project / "switchtwin_fmu.json"],
+            canGetAndSetFMUstate=True, canSerializeFMUstate=False,
+            canHandleVariableCommunicationStepSize=True, needsExecutionTool=True)
+    return Path(built)
