@@ -221,6 +221,12 @@ def test_bad_parameter_and_bad_options_are_refused(fmus, tmp_path, capfd):
     with pytest.raises(FMICallException, match="fmi2ExitInitializationMode"):
         Instance(fmus["commands"], {"gear_ratio": -1.0}, logging=True)
     assert "drive.gear_ratio = -1.0 is not allowed: it must be > 0" in capfd.readouterr().out
+    instance = Instance(fmus["commands"])
+    try:
+        with pytest.raises(FMICallException, match="fmi2SetReal"):
+            instance.set(["gear_ratio"], [25.0])           # fixed: only before initialisation
+    finally:
+        instance.close()
     with pytest.raises(InputError, match="inputs"):
         build_fmu("repoint", tmp_path / "x.fmu", inputs="torques")
     with pytest.raises(InputError, match="out"):

@@ -24,7 +24,7 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Status
 
 from switchtwin.design import parse_design
-from switchtwin.errors import SwitchtwinError
+from switchtwin.errors import InputError, SwitchtwinError
 from switchtwin.stepper import Stepper
 
 #: FMI unit definitions: name -> (SI base-unit exponents, factor to SI).
@@ -88,6 +88,7 @@ class Switchtwin(Fmi2Slave):
         self._start = 0.0
         self._last_command: np.ndarray | None = None
         self._last_step = 0.0
+        self._initialised = False
 
         # inputs
         self.command = np.zeros(len(drives))
@@ -114,8 +115,8 @@ class Switchtwin(Fmi2Slave):
             variable = Real(spec["name"], causality=Fmi2Causality.parameter,
                             variability=Fmi2Variability.fixed, description=spec["description"],
                             getter=lambda key=spec["name"]: self.parameter_values[key],
-                            setter=lambda value, key=spec["name"]:
-                            self.parameter_values.__setitem__(key, float(value)))
+                            setter=lambda value, key=spec["name"]: self._set_parameter(key,
+                                                                                       value))
             self.register_variable(variable, nested=False)
             self._units[variable.value_reference] = spec["unit"]
 
@@ -150,6 +151,14 @@ class Switchtwin(Fmi2Slave):
                         setter=lambda value: array.__setitem__(index, float(value)))
         self.register_variable(variable, nested=False)
         self._units[variable.value_reference] = unit
+
+    def _set_parameter(self, name: str, value: float) -> None:
+        if self._initialised and float(value) != self.parameter_values[name]:
+            error = InputError(name, value, "set before initialisation ends (a fixed "
+                               "parameter; re-instantiate the FMU to change it)")
+            self.log(f"switchtwin: {error}", Fmi2Status.error)
+            raise error
+        self.parameter_values[name] = float(value)
 
     def _output(self, name, unit, text, key, at) -> None:
         variable = Real(name, causality=Fmi2Causality.output,
@@ -216,6 +225,7 @@ class Switchtwin(Fmi2Slave):
         except SwitchtwinError as error:
             self._fail(error)
             raise
+        self._initialised = True
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         try:
