@@ -486,6 +486,15 @@ class SwitchSystem:
         ports = None
         for fraction in np.linspace(0.0, 1.0, n_steps + 1)[1 if n_steps > 1 else 0:]:
             x, ports = self._static_solve(fraction * targets, ports)
+        symmetric = (self.assembly.mirror is not None
+                     and np.array_equal(targets, targets[self.packed.unit_fold])
+                     and np.array_equal(mode.packed()[0], mode.packed()[0][self.packed.unit_fold],
+                                        equal_nan=True))
+        if symmetric:
+            # The equilibrium of a mirror-symmetric switch is symmetric; the root finder's
+            # last digits (up to its 1-nm tolerance) are not, and would keep the run off its
+            # symmetric half.
+            x[self.packed.mirror_dst] = x[self.packed.mirror_src]
         eq.forces(x, self.packed, self.work)
         load = self.work.torque.copy()
         for d, unit in enumerate(self.assembly.units):
