@@ -117,8 +117,9 @@ def healthy_current_changes(study) -> list[tuple[str, float, float, float | None
     failing = next((s for s in study.scenarios if s.run.scenario.faults), None)
     if normal is None or failing is None:
         return []
-    dead = {d for f in failing.run.scenario.all_faults(failing.run.design)
-            for d in getattr(f, "drives", ())}
+    design = failing.run.design
+    dead = {d for f in failing.run.scenario.all_faults(design) if hasattr(f, "drive_names")
+            for d in f.drive_names(design)}
     rows = []
     for drive, peak in normal.metrics.peak_current.items():
         if drive in dead:
