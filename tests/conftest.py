@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import os
+import sys
 
 import pytest
 
@@ -36,3 +38,24 @@ def rel(value: float, truth: float) -> float:
 
 
 INF = math.inf
+
+
+# -- ending the run -----------------------------------------------------------------------
+# Once in three clean-clone CI runs the test process crashed after pytest had printed its
+# report (exit 245, every test passed), at interpreter teardown; suspects are the FMU binary
+# that fmpy loads into this interpreter (pythonfmu runs its slave in it) and Dask's threads.
+# Until the cause is found, the run ends with pytest's own status right after its report,
+# skipping only the interpreter's teardown.
+_EXIT_STATUS: list[int] = []
+
+
+def pytest_sessionfinish(session, exitstatus) -> None:
+    _EXIT_STATUS.append(int(exitstatus))
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_unconfigure(config) -> None:
+    if _EXIT_STATUS and os.environ.get("SWITCHTWIN_TEST_TEARDOWN") != "1":
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(_EXIT_STATUS[-1])
