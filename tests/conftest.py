@@ -41,21 +41,17 @@ INF = math.inf
 
 
 # -- ending the run -----------------------------------------------------------------------
-# Once in three clean-clone CI runs the test process crashed after pytest had printed its
-# report (exit 245, every test passed), at interpreter teardown; suspects are the FMU binary
-# that fmpy loads into this interpreter (pythonfmu runs its slave in it) and Dask's threads.
-# Until the cause is found, the run ends with pytest's own status right after its report,
-# skipping only the interpreter's teardown.
-_EXIT_STATUS: list[int] = []
-
-
-def pytest_sessionfinish(session, exitstatus) -> None:
-    _EXIT_STATUS.append(int(exitstatus))
-
-
-@pytest.hookimpl(trylast=True)
-def pytest_unconfigure(config) -> None:
-    if _EXIT_STATUS and os.environ.get("SWITCHTWIN_TEST_TEARDOWN") != "1":
+# In clean-clone CI runs the test process crashed (SIGSEGV, exit 245) after pytest had
+# printed its report, every test passed, in what runs after the report (plugins'
+# unconfigure hooks, interpreter teardown); suspects are the FMU binary that fmpy loads into
+# this interpreter (pythonfmu runs its slave in it), the browser driver's and Dask's threads.
+# Until the cause is found, the run ends with pytest's own status as soon as its report is
+# out (this wrapper is the outermost of the session's end), skipping only what follows it;
+# SWITCHTWIN_TEST_TEARDOWN=1 runs the teardown, to look for the crash.
+@pytest.hookimpl(hookwrapper=True, tryfirst=True)
+def pytest_sessionfinish(session, exitstatus):
+    yield
+    if os.environ.get("SWITCHTWIN_TEST_TEARDOWN") != "1":
         sys.stdout.flush()
         sys.stderr.flush()
-        os._exit(_EXIT_STATUS[-1])
+        os._exit(int(session.exitstatus))
