@@ -7,6 +7,8 @@ names the field (as written in the file) and the allowed range.
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -511,6 +513,7 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
     cam.finish()
     drive, brake = _drive(top.table("drive"), top.table("supply"))
     drive_entries = top.take("drives") if "drives" in top.data else None
+    drive = _stops_and_protection(top, drive)
     contact = _contact(top.table("contact"))
     deck_table = top.table("deck")
     deck = DeckSupport(deck_table.positive("stiffness_N_per_mm", "N/mm") * N_PER_MM,
@@ -537,6 +540,47 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
     return Design(name, rail, bearers, cam_clearance, drive, brake, contact, deck, hopper,
                   ModelOptions(basis, low_modes), controllers, default_controller, source,
                   rails, drives)
+
+
+def _stops_and_protection(top: Table, drive: DriveParameters) -> DriveParameters:
+    """The optional ``[end_stops]`` and ``[protection]`` tables into every drive's
+    parameters (absent: :class:`DriveParameters`' defaults, which the docstring states).
+
+    [end_stops]  margin_deg (beyond 0 and 180 deg), stiffness_Nm_per_rad,
+                 damping_Nm_s_per_rad, smoothing_deg
+    [protection] limit_switch_margin_deg (beyond 0 and 180 deg; "none" or false: no limit
+                 switches), trip_current_A, trip_time_s, diode_voltage_V
+    """
+    values: dict[str, float] = {}
+    if "end_stops" in top.data:
+        table = top.table("end_stops")
+        if "margin_deg" in table.data:
+            margin = math.radians(table.positive("margin_deg", "deg"))
+            values.update(stop_low=-margin, stop_high=math.pi + margin)
+        if "stiffness_Nm_per_rad" in table.data:
+            values["stop_stiffness"] = table.nonnegative("stiffness_Nm_per_rad", "N m/rad")
+        if "damping_Nm_s_per_rad" in table.data:
+            values["stop_damping"] = table.nonnegative("damping_Nm_s_per_rad", "N m s/rad")
+        if "smoothing_deg" in table.data:
+            values["stop_smoothing"] = math.radians(table.positive("smoothing_deg", "deg"))
+        table.finish()
+    if "protection" in top.data:
+        table = top.table("protection")
+        if "limit_switch_margin_deg" in table.data:
+            if table.data["limit_switch_margin_deg"] is False:
+                table.take("limit_switch_margin_deg")
+                values.update(limit_low=-math.inf, limit_high=math.inf)
+            else:
+                margin = math.radians(table.positive("limit_switch_margin_deg", "deg"))
+                values.update(limit_low=-margin, limit_high=math.pi + margin)
+        if "trip_current_A" in table.data:
+            values["trip_current"] = table.positive("trip_current_A", "A")
+        if "trip_time_s" in table.data:
+            values["trip_time"] = table.nonnegative("trip_time_s", "s")
+        if "diode_voltage_V" in table.data:
+            values["diode_voltage"] = table.nonnegative("diode_voltage_V", "V")
+        table.finish()
+    return replace(drive, **values) if values else drive
 
 
 def load_design(name_or_path: str | Path = "repoint") -> Design:

@@ -40,6 +40,7 @@ from numba.extending import intrinsic
 from switchtwin.control.cascade import cascade
 from switchtwin.control.command import sigmoid_command
 from switchtwin.parts import cam, deck, hopper, paper_contact, pin_in_slot
+from switchtwin.parts import protection
 from switchtwin.parts import drive as drive_part
 from switchtwin.parts.drive import (
     BC_,
@@ -49,9 +50,18 @@ from switchtwin.parts.drive import (
     KGH_,
     KT_,
     L_,
+    LHI_,
+    LLO_,
     N_,
+    SC_,
+    SEPS_,
+    SHI_,
+    SK_,
+    SLO_,
     TB_,
     TC_,
+    TRIP_I_,
+    VD_,
     VMAX_,
     WEPS_,
     J_,
@@ -70,8 +80,11 @@ N_CONNECTOR_PARAMETERS = 16
 UNIT_STATES = ("current", "motor_angle", "motor_speed", "cam_angle", "cam_speed",
                "position_integral", "speed_integral", "current_integral")
 U_I, U_TM, U_WM, U_TC, U_WC, U_IP, U_IW, U_II = range(8)
-#: Mode columns per drive: powered, brake engaged, jammed, frozen cam-angle reading (NaN).
-POWERED_, BRAKE_, JAMMED_, FROZEN_ = range(4)
+#: Mode columns per drive: powered, brake engaged, jammed, frozen cam-angle reading (NaN),
+#: terminal circuit when unpowered (:data:`switchtwin.parts.drive.TERMINALS`), motor held
+#: stuck by its brake.
+POWERED_, BRAKE_, JAMMED_, FROZEN_, TERMINAL_, STUCK_ = range(6)
+N_MODE = 6
 #: Input columns per drive: voltage (NaN: the controller's), speed reference replacing
 #: the position loop's output (NaN: none), added to it [rad/s], cam-angle command (NaN:
 #: the command profile's) as a ramp: its value [rad] at a time [s] and its rate [rad/s]
@@ -407,10 +420,12 @@ def unit_rates(t, d, s, load_torque, sw_cascade, drive_par, gain_par, mode, drif
     voltage = 0.0
     if powered:
         voltage = min(max(demand, -drive_par[d, VMAX_]), drive_par[d, VMAX_])
-    v = drive_part.rates(resistance, drive_par[d, L_], torque_constant, drive_par[d, KB_], drive_par[d, J_], drive_par[d, BM_], drive_par[d, N_],
-                         drive_par[d, KGH_], drive_par[d, JC_], drive_par[d, BC_], drive_par[d, TC_], drive_par[d, TB_], drive_par[d, WEPS_], s[U_I], s[U_TM],
-                         s[U_WM], s[U_TC], s[U_WC], voltage, load_torque, powered, brake,
-                         jammed)
+    p = drive_par[d]
+    v = drive_part.rates(resistance, p[L_], torque_constant, p[KB_], p[J_], p[BM_], p[N_],
+                         p[KGH_], p[JC_], p[BC_], p[TC_], p[TB_], p[WEPS_], p[SLO_], p[SHI_],
+                         p[SK_], p[SC_], p[SEPS_], p[VD_], s[U_I], s[U_TM], s[U_WM], s[U_TC],
+                         s[U_WC], voltage, load_torque, powered, brake, jammed,
+                         int(mode[d, TERMINAL_]), mode[d, STUCK_] > 0.5)
     for i in range(5):
         rates[i] = v[i]
     live = powered and sw_cascade and not external
@@ -424,10 +439,9 @@ def unit_rates(t, d, s, load_torque, sw_cascade, drive_par, gain_par, mode, drif
             jac[jd, i, j] = 0.0
     # Drive rows: d/ds of the drive's own equations ...
     jac[jd, U_I, U_I], jac[jd, U_I, U_WM] = v[5], v[6]
-    jac[jd, U_TM, U_WM] = 1.0
+    jac[jd, U_TM, U_WM] = v[16]
     jac[jd, U_WM, U_I], jac[jd, U_WM, U_TM], jac[jd, U_WM, U_WM], jac[jd, U_WM, U_TC] = v[8], v[9], v[10], v[11]
-    if not jammed:
-        jac[jd, U_TC, U_WC] = 1.0
+    jac[jd, U_TC, U_WC] = v[17]
     jac[jd, U_WC, U_TM], jac[jd, U_WC, U_TC], jac[jd, U_WC, U_WC], jac[jd, U_WC, 8] = v[12], v[13], v[14], v[15]
     # ... and through the voltage, by the controller's inputs (readings, integrators).
     if live and abs(demand) <= drive_par[d, VMAX_]:
@@ -444,6 +458,83 @@ def unit_rates(t, d, s, load_torque, sw_cascade, drive_par, gain_par, mode, drif
                 for row in range(3):
                     jac[jd, U_IP + row, columns[k]] = gv[1 + row, k]
     return voltage
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def holding_guard(x, s, p, mode, d):
+    """Drive ``d``'s brake: its capacity minus the holding torque it must give [N m]."""
+    flowing = drive_part.circuit(p[R_], p[L_], p[KB_], p[VD_], x[s[U_I]], x[s[U_WM]], 0.0,
+                                 mode[d, POWERED_] > 0.5, int(mode[d, TERMINAL_]))[0]
+    holding = drive_part.holding_torque(p[KT_], flowing, p[KGH_], p[N_], x[s[U_TM]],
+                                        x[s[U_TC]])
+    return protection.slip_guard(drive_part.brake_capacity(p[TC_], p[TB_]), holding)
+
+
+@njit(cache=True, error_model="numpy")
+def guards(x, sw, mode, out):
+    """Every drive's event guards (:mod:`switchtwin.parts.protection`) at state ``x`` into
+    ``out`` (D, N_GUARDS); a guard that does not apply in the drive's mode is +1 (the
+    over-current guard: -1)."""
+    drive_par, unit_state = sw.drive_par, sw.unit_state
+    for d in range(unit_state.shape[0]):
+        p, s = drive_par[d], unit_state[d]
+        for k in range(protection.N_GUARDS):
+            out[d, k] = 1.0
+        out[d, protection.CURRENT] = -1.0
+        if mode[d, POWERED_] > 0.5:
+            out[d, protection.LIMIT] = protection.limit_guard(p[LLO_], p[LHI_], x[s[U_TC]])
+            out[d, protection.CURRENT] = protection.current_guard(p[TRIP_I_], x[s[U_I]])
+        elif mode[d, BRAKE_] > 0.5:
+            if mode[d, STUCK_] > 0.5:
+                out[d, protection.SLIP] = holding_guard(x, s, p, mode, d)
+            else:
+                out[d, protection.STICK] = x[s[U_WM]]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def hermite(s, span, y0, y1, f0, f1, out):
+    """The cubic Hermite interpolant on (y, f) at both ends of a step of ``span`` [s], at
+    the fraction ``s`` of it, into ``out`` (a state that did not change is reproduced
+    exactly)."""
+    h10 = s * (1.0 - s) ** 2
+    h01 = s * s * (3.0 - 2.0 * s)
+    h11 = s * s * (s - 1.0)
+    for i in range(out.size):
+        out[i] = y0[i] + h01 * (y1[i] - y0[i]) + span * (h10 * f0[i] + h11 * f1[i])
+
+
+@njit(cache=True, error_model="numpy")
+def first_event(sw, mode, before, after, span, y0, y1, f0, f1, scratch, found):
+    """The first guard crossing in a step of ``span`` [s] from ``y0`` to ``y1`` (rates
+    ``f0``, ``f1``), whose guards (D, N_GUARDS) at the ends are ``before`` and
+    ``after``: (s, drive, guard) of the earliest crossing, located on the step's Hermite
+    interpolant to 1e-10 of the step by bisection (a brake's sticking counts only where
+    it can hold), or (2, -1, -1) if none.  ``scratch`` (D, N_GUARDS) and ``found`` (N,)
+    are work arrays; ``found`` ends holding the state at the crossing."""
+    best_s, best_d, best_k = 2.0, -1, -1
+    for d in range(before.shape[0]):
+        for k in range(protection.N_GUARDS):
+            if not protection.crossed(k, before[d, k], after[d, k]):
+                continue
+            lo, hi = 0.0, 1.0
+            while hi - lo > 1e-10:
+                mid = 0.5 * (lo + hi)
+                hermite(mid, span, y0, y1, f0, f1, found)
+                guards(found, sw, mode, scratch)
+                if protection.crossed(k, before[d, k], scratch[d, k]):
+                    hi = mid
+                else:
+                    lo = mid
+            if hi >= best_s:
+                continue
+            if k == protection.STICK:
+                hermite(hi, span, y0, y1, f0, f1, found)
+                if holding_guard(found, sw.unit_state[d], sw.drive_par[d], mode, d) < 0.0:
+                    continue
+            best_s, best_d, best_k = hi, d, k
+    if best_d >= 0:
+        hermite(best_s, span, y0, y1, f0, f1, found)
+    return best_s, best_d, best_k
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -705,9 +796,15 @@ def sample_outputs(times, states, segment, modes, drifts, inputs, sw, work, port
                                          drive_par, sw.gain_par, mode, chosen, inputs[k],
                                          command, rates, work.unit_jac, -1, work.cascade_jac)
             p = drive_par[d]
-            friction[row, d] = drive_part.friction_torque(
-                p[TC_], p[TB_], p[WEPS_], s[U_WM], mode[d, POWERED_] > 0.5,
-                mode[d, BRAKE_] > 0.5)[0]
+            powered = mode[d, POWERED_] > 0.5
+            if mode[d, STUCK_] > 0.5:       # the brake holds: it gives what holding takes
+                flowing = drive_part.circuit(p[R_], p[L_], p[KB_], p[VD_], s[U_I], s[U_WM],
+                                             0.0, powered, int(mode[d, TERMINAL_]))[0]
+                friction[row, d] = drive_part.holding_torque(p[KT_], flowing, p[KGH_], p[N_],
+                                                             s[U_TM], s[U_TC])
+            else:
+                friction[row, d] = drive_part.friction_torque(
+                    p[TC_], p[TB_], p[WEPS_], s[U_WM], powered, mode[d, BRAKE_] > 0.5)[0]
             gearhead[row, d] = drive_part.gearhead_torque(p[KGH_], p[N_], s[U_TM], s[U_TC])
 
 

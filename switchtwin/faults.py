@@ -14,6 +14,8 @@ from numpy.typing import NDArray
 
 from switchtwin.parts.drive import CAM_ANGLE, CAM_SPEED, CURRENT
 from switchtwin.errors import InputError, require_nonnegative, require_positive
+from switchtwin.events import cut
+from switchtwin.parts.drive import TERMINALS
 from switchtwin.solve import ScheduledEvent
 from switchtwin.system import Drift, DriveMode, SwitchSystem
 
@@ -44,18 +46,24 @@ def _with_drive_state(system: SwitchSystem, x: NDArray, indices: NDArray, state:
 class PowerLoss:
     """Drives (by name, e.g. "B1M1") lose power at ``time`` [s].
 
-    Each becomes an open circuit: its current is set to 0 at the cut and held
-    at 0.  If the design has a holding brake, it engages.
+    Their terminals are left in the ``terminal`` circuit
+    (:data:`switchtwin.parts.drive.TERMINALS`): "open" (the default: the current is set
+    to 0 at the cut and held at 0), "short" (shorted terminals: the motor brakes into its
+    own resistance) or "diode" (a freewheel diode).  If the design has a holding brake,
+    it engages.
     """
 
     drives: tuple[str, ...]
     time: float
     bearer: str | None = None
+    terminal: str = "open"
 
     def __post_init__(self) -> None:
         require_nonnegative("fault.time", self.time, "s")
         if not self.drives and self.bearer is None:
             raise InputError("fault.drives", self.drives, "at least one drive name")
+        if self.terminal not in TERMINALS:
+            raise InputError("fault.terminal", self.terminal, f"one of {list(TERMINALS)}")
 
     def drive_names(self, design) -> tuple[str, ...]:
         """The drives that lose power (a bearer's: every drive on it)."""
@@ -71,22 +79,17 @@ class PowerLoss:
     def event(self, system: SwitchSystem) -> ScheduledEvent:
         """The scheduled event that applies this fault to ``system``."""
         indices = _drive_indices(system, self.drive_names(system.design))
-        brake = system.design.brake
 
         def apply(mode: DriveMode, x: NDArray) -> tuple[DriveMode, NDArray]:
-            powered = mode.powered.copy()
-            powered[indices] = False
-            engaged = mode.brake_engaged.copy()
-            engaged[indices] = brake
-            return (replace(mode, powered=powered, brake_engaged=engaged),
-                    _with_drive_state(system, x, indices, CURRENT, 0.0))
+            return cut(system, mode, x, indices, self.terminal)
 
         return ScheduledEvent(self.time, apply,
                               f"power loss {'+'.join(self.drive_names(system.design))}")
 
     def describe(self) -> str:
         who = "+".join(self.drives) if self.bearer is None else f"bearer {self.bearer}"
-        return f"{who} lose power at {self.time:g} s"
+        circuit = "" if self.terminal == "open" else f" ({self.terminal} terminals)"
+        return f"{who} lose power at {self.time:g} s{circuit}"
 
 
 @dataclass(frozen=True)

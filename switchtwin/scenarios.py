@@ -6,7 +6,8 @@ A scenario file (TOML) holds:
     controller = "final"            (optional: a [control.NAME] of the design)
     brake = true | false            (optional: override the design's brake)
     [[commands]]  time_s, angle_deg           cam-angle steps, shaped by the controller
-    [[faults]]    kind = "power_loss", drives = [...] or bearer = "B1", time_s
+    [[faults]]    kind = "power_loss", drives = [...] or bearer = "B1", time_s,
+                  terminal = "open" | "short" | "diode"  (optional, default "open")
                   kind = "cam_jam" | "sensor_freeze", drive, time_s
                   kind = "drift", drive, parameter = "resistance" | "torque_constant",
                                   time_s, factor, duration_s
@@ -31,6 +32,7 @@ from switchtwin.control.command import SigmoidCommand
 from switchtwin.design import Design
 from switchtwin.errors import InputError
 from switchtwin.faults import CamJam, Fault, ParameterDrift, PowerLoss, SensorFreeze
+from switchtwin.parts.drive import TERMINALS
 from switchtwin.results import Result
 from switchtwin.simulate import SolverSettings, simulate
 from switchtwin.system import SwitchSystem
@@ -94,17 +96,17 @@ def _fault(table: Table) -> Fault:
     kind = table.choice("kind", FAULT_KINDS)
     moment = table.nonnegative("time_s", "s")
     if kind == "power_loss":
+        terminal = (table.choice("terminal", tuple(TERMINALS)) if "terminal" in table.data
+                    else "open")
         if "bearer" in table.data:
             bearer = table.take("bearer")
             table.finish()
-            return PowerLoss((), moment, bearer=bearer)
-        else:
-            drives = table.take("drives")
-            if not isinstance(drives, list) or not drives:
-                raise InputError(table.field("drives"), drives, "a non-empty list of drives")
-            drives = tuple(drives)
+            return PowerLoss((), moment, bearer=bearer, terminal=terminal)
+        drives = table.take("drives")
+        if not isinstance(drives, list) or not drives:
+            raise InputError(table.field("drives"), drives, "a non-empty list of drives")
         table.finish()
-        return PowerLoss(drives, moment)
+        return PowerLoss(tuple(drives), moment, terminal=terminal)
     drive = table.take("drive")
     if kind == "drift":
         parameter = table.choice("parameter", ("resistance", "torque_constant"))

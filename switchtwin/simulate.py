@@ -17,6 +17,8 @@ from numpy.typing import NDArray
 
 from switchtwin.design import Design
 from switchtwin.errors import InputError, SwitchtwinError, require_positive
+from switchtwin.events import StateEvents
+from switchtwin.parts import drive as drive_part
 from switchtwin.fast import FastPath, FastSettings, unsupported_reason
 from switchtwin.faults import Fault
 from switchtwin.results import Result, build_dataset
@@ -79,7 +81,8 @@ def simulate(design: Design, controller: Controller, duration: float,
                                    settings.output_step,
                                    events=events + system.controller_events(duration),
                                    method=settings.method, rtol=settings.rtol,
-                                   atol_scale=settings.atol_scale, jacobian=system.jacobian)
+                                   atol_scale=settings.atol_scale, jacobian=system.jacobian,
+                                   watch=StateEvents(system))
     except SwitchtwinError as error:
         if design.contact.name == "paper":
             reason = ("with the paper's literal contact law the pin-hopper force switches on "
@@ -125,7 +128,9 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
     current = sensors.current.copy()
     for index, segment in enumerate(trajectory.segments):
         rows = trajectory.segment == index
-        current[rows] = np.where(segment.mode.powered, current[rows], 0.0)
+        mode = segment.mode
+        flowing = mode.powered | (mode.terminal != drive_part.OPEN)
+        current[rows] = np.where(flowing, current[rows], 0.0)
     per_drive = {
         "current": current, "voltage": outputs["voltage"], "motor_angle": sensors.motor_angle,
         "motor_speed": sensors.motor_speed, "cam_angle": sensors.cam_angle,
@@ -152,6 +157,8 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
         "faults": "; ".join(f.describe() for f in faults) or "none",
         "segments": "; ".join(f"{s.label} [{s.start:g}, {s.end:g}] s"
                               for s in trajectory.segments if s.label != "controller sample"),
+        "events": "; ".join(f"{label} at {moment:.4f} s" if moment == moment else label
+                            for moment, label in trajectory.events) or "none",
         **{f"solver_{key}": value for key, value in trajectory.statistics.items()},
     }
     drives, bearers = list(system.drive_names), list(system.bearer_names)

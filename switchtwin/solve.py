@@ -15,14 +15,14 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
-from scipy.integrate import solve_ivp
+from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau
 
 from switchtwin.errors import InputError, SwitchtwinError, require_int_range, require_positive
 
@@ -144,6 +144,7 @@ class Trajectory:
     segment: NDArray
     segments: list[Segment]
     statistics: dict[str, float]
+    events: list[tuple[float, str]] = field(default_factory=list)
 
 
 def run_plan(duration: float, output_step: float, events: Sequence[ScheduledEvent]
@@ -163,17 +164,76 @@ def run_plan(duration: float, output_step: float, events: Sequence[ScheduledEven
     return duration, sorted(events, key=lambda e: e.time), grid
 
 
+#: SciPy's implicit and explicit integrators the reference path may use.
+METHODS = {"Radau": Radau, "BDF": BDF, "LSODA": LSODA, "RK45": RK45, "RK23": RK23,
+           "DOP853": DOP853}
+
+
+class StateWatch(Protocol):
+    """What the reference integrator needs to stop at state events (nothing physical):
+    see :class:`switchtwin.events.StateEvents`."""
+
+    log: list[tuple[float, str]]
+
+    def guards(self, mode: Any, x: NDArray) -> NDArray: ...
+
+    def crossings(self, before: NDArray, after: NDArray) -> NDArray: ...
+
+    def crossed(self, guard: int, before: float, after: float) -> bool: ...
+
+    def is_stick(self, guard: int) -> bool: ...
+
+    def handle(self, guard: int, index: int, t: float, mode: Any, x: NDArray
+               ) -> tuple[Any, NDArray, str | None]: ...
+
+    def can_stick(self, mode: Any, x: NDArray, index: int) -> bool: ...
+
+    def next_deadline(self) -> float: ...
+
+    def trip(self, t: float, mode: Any, x: NDArray) -> tuple[Any, NDArray, str | None]: ...
+
+    def settle(self, mode: Any, x: NDArray) -> tuple[Any, NDArray]: ...
+
+
+def _first_crossing(watch: StateWatch, mode: Any, before: NDArray, after: NDArray,
+                    dense: Callable[[float], NDArray], t_old: float, t_new: float
+                    ) -> tuple[float, int, int] | None:
+    """The earliest guard crossing in (t_old, t_new], located on the solver's dense
+    output to 1e-10 of the step by bisection: (t, index, guard) or None."""
+    best: tuple[float, int, int] | None = None
+    for index, guard in zip(*np.nonzero(watch.crossings(before, after)), strict=True):
+        lo, hi = t_old, t_new
+        while hi - lo > 1e-10 * (t_new - t_old):
+            mid = 0.5 * (lo + hi)
+            value = watch.guards(mode, dense(mid))[index, guard]
+            if watch.crossed(guard, before[index, guard], value):
+                hi = mid
+            else:
+                lo = mid
+        if best is not None and hi >= best[0]:
+            continue
+        if watch.is_stick(guard) and not watch.can_stick(mode, dense(hi), int(index)):
+            continue
+        best = (hi, int(index), int(guard))
+    return best
+
+
 def integrate(system: HybridSystem, initial_state: NDArray, initial_mode: Any,
               duration: float, output_step: float, events: Sequence[ScheduledEvent] = (),
               method: str = "Radau", rtol: float = 1e-6, atol_scale: float = 1.0,
               max_step: float = math.inf,
-              jacobian: Callable[[float, NDArray, Any], NDArray] | None = None) -> Trajectory:
+              jacobian: Callable[[float, NDArray, Any], NDArray] | None = None,
+              watch: StateWatch | None = None) -> Trajectory:
     """Integrate a hybrid system with an error-controlled SciPy solver.
 
     The run is split at every scheduled event, so each event lands exactly
     at its time; the event maps the state and mode, and integration restarts.
+    With ``watch``, the run also stops at every state event (a guard crossing, located
+    on the solver's dense output; and a watch's deadlines), which the watch applies.
     Samples are taken every ``output_step`` and at both sides of each event.
     """
+    if method not in METHODS:
+        raise InputError("solver.method", method, f"one of {list(METHODS)}")
     duration, ordered, grid = run_plan(duration, output_step, events)
     atol = system.absolute_tolerance(atol_scale)
     x = np.array(initial_state, dtype=float)
@@ -185,37 +245,75 @@ def integrate(system: HybridSystem, initial_state: NDArray, initial_mode: Any,
     pending = list(ordered)
     label = "start"
     clock = time.perf_counter()
+    changed = True
+
+    def sample(t: float, state: NDArray) -> None:
+        times.append(t), states.append(np.array(state)), segment_index.append(len(segments))
+
     while True:
         while pending and pending[0].time <= start:
             event = pending.pop(0)
             mode, x = event.apply(mode, x)
-            label = event.label
-            if times and times[-1] == start:
-                times.append(start), states.append(x.copy()), segment_index.append(len(segments))
+            label, changed = event.label, True
+        if watch is not None:
+            if watch.next_deadline() <= start + 1e-12:
+                mode, x, tripped = watch.trip(start, mode, x)
+                if tripped:
+                    label, changed = tripped, True
+            mode, x = watch.settle(mode, x)
         end = next((b for b in boundaries if b > start), None)
         if end is None:
             break
+        if watch is not None and start < watch.next_deadline() < end:
+            end = watch.next_deadline()
+        if changed or not times:
+            sample(start, x)
+        changed = False
         local = grid[(grid > start) & (grid < end)]
-        t_eval = np.concatenate([[start], local, [end]])
-        solution = solve_ivp(lambda t, y, m=mode: system.rhs(t, y, m), (start, end), x,
-                             method=method, t_eval=t_eval, rtol=rtol, atol=atol,
-                             max_step=max_step,
-                             jac=None if jacobian is None else (
-                                 lambda t, y, m=mode: jacobian(t, y, m)))
-        if solution.status != 0:
-            raise SwitchtwinError(f"the solver failed at t = {solution.t[-1]:.6g} s: "
-                                  f"{solution.message}")
+        solver = METHODS[method](
+            lambda t, y, m=mode: system.rhs(t, y, m), start, x, end, rtol=rtol, atol=atol,
+            max_step=max_step,
+            **({} if jacobian is None or method in ("RK45", "RK23", "DOP853")
+               else {"jac": lambda t, y, m=mode: jacobian(t, y, m)}))
+        before = None if watch is None else watch.guards(mode, x)
+        stopped: tuple[float, int, int] | None = None
+        taken = 0
+        while solver.status == "running":
+            message = solver.step()
+            if solver.status == "failed":
+                raise SwitchtwinError(f"the solver failed at t = {solver.t:.6g} s: {message}")
+            t_old, t_new = solver.t_old, solver.t
+            dense = solver.dense_output()
+            if watch is not None:
+                after = watch.guards(mode, solver.y)
+                stopped = _first_crossing(watch, mode, before, after, dense, t_old, t_new)
+                before = after
+            reach = t_new if stopped is None else stopped[0]
+            ahead = local[taken:]
+            inside = ahead[ahead <= reach]
+            for t in inside:
+                sample(float(t), dense(t))
+            taken += inside.size
+            if stopped is not None:
+                break
         for key in ("nfev", "njev", "nlu"):
-            statistics[key] += getattr(solution, key)
-        first = 0 if not times else 1
-        times.extend(solution.t[first:])
-        states.extend(solution.y.T[first:])
-        segment_index.extend([len(segments)] * (solution.t.size - first))
-        segments.append(Segment(start, end, mode, label))
-        x = solution.y[:, -1].copy()
-        start = end
-        if end >= duration:
-            break
+            statistics[key] += getattr(solver, key)
+        if stopped is None:
+            x = np.array(solver.y)
+            sample(end, x)
+            segments.append(Segment(start, end, mode, label))
+            start = end
+            if end >= duration:
+                break
+            continue
+        moment, index, guard = stopped
+        x = np.array(solver.dense_output()(moment))
+        sample(moment, x)
+        segments.append(Segment(start, moment, mode, label))
+        mode, x, happened = watch.handle(guard, index, moment, mode, x)
+        if happened:
+            label, changed = happened, True
+        start = moment
     statistics["wall_s"] = time.perf_counter() - clock
     return Trajectory(np.array(times), np.array(states), np.array(segment_index), segments,
-                      statistics)
+                      statistics, [] if watch is None else list(watch.log))

@@ -28,7 +28,8 @@ from switchtwin.control.cascade import CascadedPI
 from switchtwin.control.command import SigmoidCommand
 from switchtwin.design import Design
 from switchtwin.errors import InputError, SwitchtwinError, require_positive
-from switchtwin.fast import FastPath, FastSettings, wmethod
+from switchtwin.events import StateEvents, cut
+from switchtwin.fast import FastPath, FastSettings, guard_arrays, wmethod
 from switchtwin.parts.drive import CAM_ANGLE, CAM_SPEED, CURRENT
 from switchtwin.system import DriveMode, SwitchSystem
 
@@ -84,6 +85,7 @@ class Stepper:
             self.inputs[:, eq.IN_VOLTAGE] = 0.0
         self._step = 1e-4
         self._pending = None
+        self.events = StateEvents(self.system)
         self._tolerances = self.path.tolerances(self.settings)
 
     def _command_at(self, t: float) -> NDArray:
@@ -118,12 +120,17 @@ class Stepper:
     def set_enabled(self, enabled: NDArray) -> None:
         """Which drives have power; a drive losing it becomes an open circuit."""
         flags = self._per_drive(enabled, "enabled").astype(bool)
-        cut = self.mode.powered & ~flags
-        if cut.any():
-            self.state = self.state.copy()
-            self.state[self.system.layout.unit_state[cut, CURRENT]] = 0.0
-        engaged = np.where(flags, False, self.mode.brake_engaged | (cut & self.design.brake))
-        self.mode = dataclasses.replace(self.mode, powered=flags, brake_engaged=engaged)
+        lost = self.mode.powered & ~flags
+        if lost.any():
+            self.mode, self.state = cut(self.system, self.mode, self.state,
+                                        np.flatnonzero(lost))
+        back = flags & ~self.mode.powered
+        if back.any():
+            self.mode = dataclasses.replace(
+                self.mode, powered=self.mode.powered | back,
+                brake_engaged=np.where(back, False, self.mode.brake_engaged),
+                stuck=np.where(back, False, self.mode.stuck),
+                terminal=np.where(back, 0, self.mode.terminal))
 
     def _per_drive(self, values: NDArray, name: str) -> NDArray:
         values = np.asarray(values, dtype=float).ravel()
@@ -151,18 +158,35 @@ class Stepper:
                                                 if self.settings.method != "auto" else "ros2"]
         keep, filtered, max_step = self.settings.for_method(
             self.settings.method if self.settings.method != "auto" else "ros2")
-        packed, drifts = self.mode.packed()
         stats = np.zeros(wmethod.LIMITED_)
         state = np.array(self.state, dtype=float)
-        count, step = wmethod.integrate_segment(
-            self.time, self.time + duration, state, min(self._step, duration), np.zeros(0),
-            np.zeros((0, state.size)), 0, rtol, atol, max_step, keep, self.settings.max_steps,
-            self.path.packed, packed, drifts, self.inputs, self.path.work, self.path.factors,
-            stats, False, np.zeros(0), table, gamma, 1.0 / order, filtered)
-        if count < 0 or not np.all(np.isfinite(state)):
-            raise SwitchtwinError(f"the fast path failed in [{self.time:g}, "
-                                  f"{self.time + duration:g}] s")
-        self.state, self.time, self._step = state, self.time + duration, step
+        t, end = self.time, self.time + duration
+        arrays = guard_arrays(self.system)
+        step = min(self._step, duration)
+        while True:
+            if self.events.next_deadline() <= t + 1e-12:
+                self.mode, state, _ = self.events.trip(t, self.mode, state)
+            self.mode, state = self.events.settle(self.mode, state)
+            target = min(end, max(self.events.next_deadline(), t + 1e-12))
+            packed, drifts = self.mode.packed()
+            count, step = wmethod.integrate_segment(
+                t, target, state, step, np.zeros(0), np.zeros((0, state.size)), 0, rtol,
+                atol, max_step, keep, self.settings.max_steps, self.path.packed, packed,
+                drifts, self.inputs, self.path.work, self.path.factors, stats, False,
+                np.zeros(0), table, gamma, 1.0 / order, filtered, *arrays)
+            if count < 0 or not np.all(np.isfinite(state)):
+                raise SwitchtwinError(f"the fast path failed in [{self.time:g}, "
+                                      f"{self.time + duration:g}] s")
+            found = arrays[3]
+            if found[1] >= 0:
+                t = float(found[2])
+                self.mode, state, _ = self.events.handle(int(found[0]), int(found[1]), t,
+                                                         self.mode, state)
+                continue
+            t = target
+            if t >= end - 1e-12 * max(1.0, abs(end)):
+                break
+        self.state, self.time, self._step = state, end, step
 
     # -- outputs -------------------------------------------------------------------------
     def outputs(self) -> dict[str, NDArray]:

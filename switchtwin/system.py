@@ -114,7 +114,10 @@ class DriveMode:
     brake_engaged: its holding brake acts (only when unpowered);
     jammed: its cam is locked at its angle;
     frozen_angle: the reading its cam-angle sensor is stuck at [rad] (NaN: working);
-    drifts: parameter drifts under way.
+    drifts: parameter drifts under way;
+    terminal: the circuit of an unpowered drive (:data:`switchtwin.parts.drive.TERMINALS`;
+    None: all open);
+    stuck: its braked motor is held at rest (None: none).
     """
 
     powered: NDArray
@@ -122,12 +125,23 @@ class DriveMode:
     jammed: NDArray
     frozen_angle: NDArray
     drifts: tuple[Drift, ...] = ()
+    terminal: NDArray | None = None
+    stuck: NDArray | None = None
+
+    def __post_init__(self) -> None:
+        n = self.powered.size
+        if self.terminal is None:
+            object.__setattr__(self, "terminal", np.zeros(n, dtype=int))
+        if self.stuck is None:
+            object.__setattr__(self, "stuck", np.zeros(n, dtype=bool))
 
     def packed(self) -> tuple[NDArray, NDArray]:
-        """(mode (n_drives, 4), drifts (n, 5)) as the compiled equations take them."""
+        """(mode (n_drives, :data:`switchtwin.equations.N_MODE`), drifts (n, 5)) as the
+        compiled equations take them."""
         mode = np.ascontiguousarray(np.column_stack([
             self.powered.astype(float), self.brake_engaged.astype(float),
-            self.jammed.astype(float), self.frozen_angle.astype(float)]))
+            self.jammed.astype(float), self.frozen_angle.astype(float),
+            self.terminal.astype(float), self.stuck.astype(float)]))
         drifts = np.array([[d.drive, DRIFT_CODES[d.parameter], d.start, d.factor, d.duration]
                            for d in self.drifts], dtype=float).reshape(-1, 5)
         return mode, drifts
@@ -392,7 +406,8 @@ class SwitchSystem:
         ``segment`` gives each sample's index into ``modes`` (and ``inputs``)."""
         sw = self.packed
         n, n_units = states.shape[0], self.layout.n_drives
-        packed = np.array([m.packed()[0] for m in modes]).reshape(len(modes), n_units, 4)
+        packed = np.array([m.packed()[0] for m in modes]).reshape(len(modes), n_units,
+                                                                  eq.N_MODE)
         drifts = np.array([[k, *row] for k, m in enumerate(modes) for row in m.packed()[1]],
                           dtype=float).reshape(-1, 6)
         if inputs is None:

@@ -155,17 +155,41 @@ def numpy_rhs(system: SwitchSystem, t: float, x: np.ndarray, mode: DriveMode) ->
                                              and not powered else 0.0)
         friction = level * np.tanh(omega_m / p.friction_speed)
         rates = np.zeros(8)
+        terminal = int(mode.terminal[d])
         if powered:
             rates[0] = (voltage - resistance * i - p.back_emf_constant * omega_m) / p.inductance
             rates[5:] = rate_p, rate_w, rate_i
-        rates[1] = omega_m
-        rates[2] = (torque_constant * current - p.rotor_damping * omega_m - t_go / p.gear_ratio
-                    - friction) / p.rotor_inertia
+        elif terminal == 1:                              # shorted terminals
+            current = i
+            rates[0] = (-resistance * i - p.back_emf_constant * omega_m) / p.inductance
+        elif terminal in (2, 3):                         # freewheel diode (forward, reverse)
+            sign = 1.0 if terminal == 2 else -1.0
+            drive = -sign * p.diode_voltage - p.back_emf_constant * omega_m
+            if sign * i > 0.0 or sign * drive > 0.0:
+                current = i if sign * i > 0.0 else 0.0
+                rates[0] = (drive - resistance * i) / p.inductance
+        if not mode.stuck[d]:
+            rates[1] = omega_m
+            rates[2] = (torque_constant * current - p.rotor_damping * omega_m
+                        - t_go / p.gear_ratio - friction) / p.rotor_inertia
         if not mode.jammed[d]:
             rates[3] = omega_c
-            rates[4] = (t_go - p.cam_damping * omega_c - torque[d]) / p.cam_inertia
+            stop = (stop_penalty(p.stop_low - theta_c, -omega_c, p)
+                    - stop_penalty(theta_c - p.stop_high, omega_c, p))
+            rates[4] = (t_go - p.cam_damping * omega_c - torque[d] + stop) / p.cam_inertia
         out[s] = rates
     return out
+
+
+def stop_penalty(overtravel: float, rate: float, p) -> float:
+    """An end stop's unilateral penalty [N m] on ``overtravel`` [rad] (MODEL.md: a stiff
+    stop beyond the travel), with the contact laws' C1 onset over ``stop_smoothing``."""
+    eps = p.stop_smoothing
+    if overtravel <= 0.0:
+        return 0.0
+    spring = overtravel**2 / (2 * eps) if overtravel < eps else overtravel - eps / 2
+    value = p.stop_stiffness * spring + p.stop_damping * rate * min(overtravel / eps, 1.0)
+    return max(value, 0.0)
 
 
 # -- the drive's linear model, derived by hand (a check on the compiled drive) --------------

@@ -19,7 +19,9 @@ from switchtwin.parts.pin_in_slot import PinInSlot
 from tests.numpy_switch import linear_drive_matrices
 
 DESIGN = load_design()
-FRICTIONLESS = dataclasses.replace(DESIGN.drive, gearhead_coulomb_torque=0.0)
+# No Coulomb friction and no end stops (a free drive turns its cam on and on).
+FRICTIONLESS = dataclasses.replace(DESIGN.drive, gearhead_coulomb_torque=0.0,
+                                   stop_stiffness=0.0, stop_damping=0.0)
 RNG = np.random.default_rng(20261212)
 
 
@@ -51,10 +53,11 @@ def test_jacobian_matches_finite_differences_and_torque_is_virtual_work() -> Non
 
 # -- drive -----------------------------------------------------------------------------
 def drive_rates(parameters, y, voltage, load_torque=0.0, powered=True, brake=False,
-                jammed=False):
+                jammed=False, terminal=drive_part.OPEN, stuck=False):
     """The compiled drive equations (parts/drive.py), its five rates."""
-    return np.array(drive_part.rates(*parameters.packed()[:13], *y, voltage, load_torque,
-                                     powered, brake, jammed)[:5])
+    return np.array(drive_part.rates(*parameters.packed()[:drive_part.N_RATE_PARAMETERS], *y,
+                                     voltage, load_torque, powered, brake, jammed, terminal,
+                                     stuck)[:5])
 
 
 def drive_rhs(voltage: float, parameters=FRICTIONLESS):

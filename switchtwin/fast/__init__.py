@@ -27,7 +27,9 @@ from numpy.typing import NDArray
 from switchtwin import equations as eq
 from switchtwin.control.cascade import CascadedPI
 from switchtwin.errors import InputError, SwitchtwinError, require_int_range, require_positive
+from switchtwin.events import StateEvents
 from switchtwin.fast import wmethod
+from switchtwin.parts import protection
 from switchtwin.parts.drive import CAM_ANGLE, CURRENT, MOTOR_ANGLE
 from switchtwin.solve import ScheduledEvent, Segment, Trajectory, run_plan
 from switchtwin.system import DriveMode, SwitchSystem
@@ -224,7 +226,13 @@ class FastPath:
         mode = initial_mode
         stats = np.zeros(wmethod.LIMITED_ + 2 * x.size)  # counters, steps limited, rejected
         boundaries = sorted({e.time for e in ordered} | {duration})
-        # One buffer for every sample: the grid, each segment's ends, both sides of events.
+        watch = StateEvents(self.system)
+        n_drives = self.system.layout.n_drives
+        guard_before = np.zeros((n_drives, protection.N_GUARDS))
+        guard_after, guard_scratch = np.zeros_like(guard_before), np.zeros_like(guard_before)
+        found = np.zeros(3)
+        # One buffer for every sample: the grid, each segment's ends, both sides of events
+        # (grown if state events need more).
         capacity = grid.size + 2 * len(boundaries) + 2
         times, states = np.empty(capacity), np.empty((capacity, x.size))
         segment_index = np.empty(capacity, dtype=int)
@@ -236,20 +244,39 @@ class FastPath:
         methods: set[str] = set()
         clock = time.perf_counter()
 
+        def reserve(needed: int) -> None:
+            """Room for ``needed`` more samples (state events add some)."""
+            nonlocal times, states, segment_index
+            extra = row + needed - times.size
+            if extra > 0:
+                extra = max(extra, times.size // 4)
+                times = np.concatenate([times, np.empty(extra)])
+                states = np.concatenate([states, np.empty((extra, x.size))])
+                segment_index = np.concatenate([segment_index, np.empty(extra, dtype=int)])
+
         def record(t: float, state: NDArray) -> None:
             nonlocal row
+            reserve(1)
             times[row], states[row], segment_index[row] = t, state, len(segments)
             row += 1
 
+        applied = False
         while True:
-            applied = False
             while pending and pending[0].time <= start:
                 event = pending.pop(0)
                 mode, x = event.apply(mode, x)
                 label, applied = event.label, True
+            if watch.next_deadline() <= start + 1e-12:
+                mode, x, tripped = watch.trip(start, mode, x)
+                if tripped:
+                    label, applied = tripped, True
+            mode, x = watch.settle(mode, x)
             end = next((b for b in boundaries if b > start), None)
             if end is None:
                 break
+            deadline = watch.next_deadline()
+            if start < deadline < end:
+                end = deadline
             packed, drifts = mode.packed()
             half = settings.symmetry and self.symmetric(x, packed, drifts)
             if half:
@@ -257,7 +284,9 @@ class FastPath:
             halves += half
             if row == 0 or applied:
                 record(start, x)                 # the start, or the state after an event
+            applied = False
             local = grid[(grid > start) & (grid < end)]
+            reserve(local.size + 2)
             method = self.method_for(settings, packed)
             methods.add(method)
             table, gamma, order = wmethod.W_METHODS[method]
@@ -266,7 +295,7 @@ class FastPath:
                 start, end, x, settings.initial_step, local, states[row:row + local.size], 0,
                 rtol, atol, max_step, keep, settings.max_steps, self.packed, packed, drifts,
                 self.inputs, self.work, self.factors, stats, half, self.stops, table, gamma,
-                1.0 / order, filtered)
+                1.0 / order, filtered, guard_before, guard_after, guard_scratch, found)
             if count == -2:
                 raise SwitchtwinError(
                     f"the fast path tried {settings.max_steps} steps in [{start:g}, {end:g}] s "
@@ -275,9 +304,18 @@ class FastPath:
             if count < 0 or not np.all(np.isfinite(x)):
                 raise SwitchtwinError(f"the fast path failed in [{start:g}, {end:g}] s "
                                       f"(step size fell below 1e-12 s)")
-            times[row:row + local.size] = local
-            segment_index[row:row + local.size] = len(segments)
-            row += local.size
+            times[row:row + count] = local[:count]
+            segment_index[row:row + count] = len(segments)
+            row += count
+            if found[1] >= 0:                    # a state event stopped the segment
+                moment = float(found[2])
+                record(moment, x)
+                segments.append(Segment(start, moment, mode, label))
+                mode, x, happened = watch.handle(int(found[0]), int(found[1]), moment, mode, x)
+                if happened:
+                    label, applied = happened, True
+                start = moment
+                continue
             record(end, x)
             segments.append(Segment(start, end, mode, label))
             start = end
@@ -292,7 +330,15 @@ class FastPath:
                       "symmetric_segments": float(halves), "segments": float(len(segments)),
                       "methods": ", ".join(sorted(methods)),
                       "wall_s": time.perf_counter() - clock}
-        return Trajectory(times[:row], states[:row], segment_index[:row], segments, statistics)
+        return Trajectory(times[:row], states[:row], segment_index[:row], segments, statistics,
+                          watch.log)
+
+
+def guard_arrays(system: SwitchSystem) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """Work arrays of the state events for :func:`wmethod.integrate_segment`: the guards
+    before and after a step and a scratch (D, N_GUARDS), and the event found (3,)."""
+    shape = (system.layout.n_drives, protection.N_GUARDS)
+    return np.zeros(shape), np.zeros(shape), np.zeros(shape), np.zeros(3)
 
 
 def unsupported_reason(system: SwitchSystem) -> str | None:
@@ -332,7 +378,7 @@ def compile_kernels() -> float:
                               np.full(x.size, 1e-3), np.ones(x.size), 1e-3, 1, 1000,
                               path.packed, packed, drifts, path.inputs, path.work,
                               path.factors, np.zeros(wmethod.LIMITED_), True, np.zeros(1),
-                              table, gamma, 0.5, True)
+                              table, gamma, 0.5, True, *guard_arrays(system))
     system.outputs(np.zeros(1), x[None, :], np.zeros(1, dtype=np.int64), [mode])
     return time.perf_counter() - clock
 

@@ -446,7 +446,8 @@ def _borrow_factors(fw):
 @njit(cache=True, error_model="numpy")
 def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, max_step,
                       jacobian_every, max_steps, sw, mode, drifts, inputs, work, fw, stats,
-                      half, stops, tableau, gamma, exponent, filtered):
+                      half, stops, tableau, gamma, exponent, filtered, guard_before,
+                      guard_after, guard_scratch, event):
     """Integrate from ``t0`` to ``t1`` in place on ``y``, starting with step ``h``.
 
     ``half`` integrates a symmetric state on its symmetric half.  ``stops`` (sorted) are
@@ -463,12 +464,22 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
     many rejections.  ``tableau`` is a method's table (:func:`w_method_table`) with its
     ``gamma``; ``exponent`` is 1 / (embedded order + 1), the step-size controller's;
     ``filtered`` filters the error estimate through (I - gamma h W)^-1.
+
+    State events: after each accepted step the drives' guards
+    (:func:`switchtwin.equations.guards`, into ``guard_after``; ``guard_before`` holds
+    them at the step's start) are checked; at the first crossing
+    (:func:`switchtwin.equations.first_event`) the integration stops there, ``y`` is the
+    state at the crossing and ``event`` (3,) is set to (guard, drive, time); else
+    ``event[1]`` stays -1.
     """
     sw, work, fw = eq.borrow_packed(sw), eq.borrow_work(work), _borrow_factors(fw)
     mode, drifts, inputs = eq.borrowed(mode), eq.borrowed(drifts), eq.borrowed(inputs)
     y, out_times, out_states = eq.borrowed(y), eq.borrowed(out_times), eq.borrowed(out_states)
     rtol, atol, stats, stops = eq.borrowed(rtol), eq.borrowed(atol), eq.borrowed(stats), eq.borrowed(stops)
     tableau = eq.borrowed(tableau)
+    guard_before, guard_after = eq.borrowed(guard_before), eq.borrowed(guard_after)
+    guard_scratch, event = eq.borrowed(guard_scratch), eq.borrowed(event)
+    event[0], event[1], event[2] = -1.0, -1.0, t0
     n = y.size
     n_stages = tableau.shape[0]
     f0, f1, ks, estimate = fw.f0, fw.f1, fw.ks, fw.estimate
@@ -482,6 +493,7 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
     eq.local_jacobians(t, y, sw, mode, drifts, inputs, work, half)
     eq.time_derivative(t, y, f0, f_t, sw, mode, drifts, inputs, work, half)
     stats[JACOBIANS_] += 1
+    eq.guards(y, sw, mode, guard_before)
     factored_mu = -1.0
     age = 0
     index = n_out
@@ -576,20 +588,26 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
         t_new = target if last else t + h
         eq.rhs(t_new, y_new, f1, sw, mode, drifts, inputs, work, half)
         stats[RHS_] += 1
-        # Dense output on (t, t_new].
-        while index < out_times.size and out_times[index] <= t_new and out_times[index] < t1:
+        # State events: the first guard crossing in the step ends the integration there.
+        span = t_new - t
+        eq.guards(y_new, sw, mode, guard_after)
+        fraction, drive, guard = eq.first_event(sw, mode, guard_before, guard_after, span,
+                                                y, y_new, f0, f1, guard_scratch, stage)
+        reach = t_new if drive < 0 else t + fraction * span
+        # Dense output on (t, reach].
+        while index < out_times.size and out_times[index] <= reach and out_times[index] < t1:
             if out_times[index] > t:
-                # Cubic Hermite on (y, f) at both ends, written so that a state that
-                # did not change (a jammed cam) is reproduced exactly.
-                s = (out_times[index] - t) / (t_new - t)
-                h10 = s * (1.0 - s) ** 2
-                h01 = s * s * (3.0 - 2.0 * s)
-                h11 = s * s * (s - 1.0)
-                span = t_new - t
-                for i in range(n):
-                    out_states[index, i] = (y[i] + h01 * (y_new[i] - y[i])
-                                            + span * (h10 * f0[i] + h11 * f1[i]))
+                eq.hermite((out_times[index] - t) / span, span, y, y_new, f0, f1,
+                           out_states[index])
             index += 1
+        if drive >= 0:
+            for i in range(n):
+                y[i] = stage[i]
+            event[0], event[1], event[2] = guard, drive, reach
+            return index, h
+        for d in range(guard_after.shape[0]):
+            for k in range(guard_after.shape[1]):
+                guard_before[d, k] = guard_after[d, k]
         for i in range(n):
             y[i] = y_new[i]
             f0[i] = f1[i]

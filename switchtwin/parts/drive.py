@@ -17,11 +17,29 @@ Equations (the paper's ``K_b omega_M_dot`` read as ``K_b omega_M``):
     J_C d omega_C/dt + B_C omega_C = T_go - T_L
 
 ``T_friction`` is the gearhead's Coulomb friction, regularised as
-``T_c tanh(omega_M / omega_eps)``; ``T_brake`` a holding brake of the same
-form that acts only when the drive has lost power and its brake is engaged.
-A drive whose power is cut is an open circuit: its current is set to 0 at the
-cut and held there (di/dt = 0), whatever the back EMF.  A jammed cam is
-locked where it is.
+``T_c tanh(omega_M / omega_eps)``; ``T_stop`` the cam's end stops
+(:mod:`switchtwin.parts.end_stop`), acting on the cam:
+
+    J_C d omega_C/dt + B_C omega_C = T_go - T_L + T_stop
+
+A drive whose power is cut has one of three terminal circuits (:data:`TERMINALS`):
+
+- open: the current is set to 0 at the cut and held there (di/dt = 0), whatever
+  the back EMF;
+- shorted terminals: ``L_a di/dt = - R i - K_b omega_M`` (the motor brakes as a
+  generator into its own resistance);
+- a freewheel diode across the terminals, conducting the current's direction
+  at the cut (forward: i >= 0): ``L_a di/dt = - V_f - R i - K_b omega_M`` while it
+  conducts, i held at 0 once it has decayed unless the back EMF forward-biases it.
+
+A holding brake (engaged when unpowered) is stick-slip: while the motor is
+**stuck** its shaft is locked (theta_M and omega_M constant, omega_M = 0), which
+holds as long as the torque needed to keep it there, ``K_T i - T_go / n_GH``
+(:func:`holding_torque`), is within the brake's and the gearhead friction's
+capacity (:func:`brake_capacity`); beyond it the shaft slips against
+``(T_c + T_B) tanh(omega_M / omega_eps)`` until its speed passes zero again.  The
+switches between stuck and slipping are events (``switchtwin.protection``), so
+a held brake does not creep.  A jammed cam is locked where it is.
 
 :func:`rates` is the one definition of these equations, with their partial
 derivatives; both integration paths run it.
@@ -34,7 +52,8 @@ from dataclasses import dataclass, fields
 
 from numba import njit
 
-from switchtwin.errors import require_nonnegative, require_positive
+from switchtwin.errors import InputError, require_nonnegative, require_positive
+from switchtwin.parts import end_stop
 
 #: Names of the drive states, in order.
 DRIVE_STATES = ("current", "motor_angle", "motor_speed", "cam_angle", "cam_speed")
@@ -63,6 +82,15 @@ class DriveParameters:
     brake_torque: holding-brake torque at the motor shaft when unpowered [N m]
     friction_speed: speed scale omega_eps of the regularised friction [rad/s]
     supply_voltage: the supply limit |V| <= V_max [V]
+    stop_low, stop_high: cam angles where the end stops begin [rad]
+    stop_stiffness: the stops' stiffness [N m/rad] (0: no stops)
+    stop_damping: the stops' damping [N m s/rad]
+    stop_smoothing: overtravel over which a stop's contact sets in (C1) [rad]
+    diode_voltage: forward voltage V_f of a freewheel diode [V]
+    limit_low, limit_high: cam angles beyond which a limit switch cuts the drive [rad]
+        (-inf, inf: no limit switches)
+    trip_current: over-current trip level [A] (inf: none)
+    trip_time: how long the current must exceed it to trip [s]
     """
 
     resistance: float
@@ -81,17 +109,35 @@ class DriveParameters:
     brake_torque: float
     friction_speed: float
     supply_voltage: float
+    stop_low: float = -math.radians(5.0)
+    stop_high: float = math.pi + math.radians(5.0)
+    stop_stiffness: float = 5.0e4
+    stop_damping: float = 5.0
+    stop_smoothing: float = 1.0e-4
+    diode_voltage: float = 0.7
+    limit_low: float = -math.radians(3.0)
+    limit_high: float = math.pi + math.radians(3.0)
+    trip_current: float = 25.0
+    trip_time: float = 0.1
 
     def __post_init__(self) -> None:
         positive = ("resistance", "inductance", "torque_constant", "back_emf_constant",
                     "motor_inertia", "gear_ratio", "gearhead_stiffness", "cam_inertia",
-                    "friction_speed", "supply_voltage")
+                    "friction_speed", "supply_voltage", "stop_smoothing", "trip_current")
+        signed = ("stop_low", "stop_high", "limit_low", "limit_high")
         for item in fields(self):
             value = getattr(self, item.name)
-            if item.name in positive:
+            if item.name in signed:
+                if math.isnan(value):
+                    raise InputError(f"drive.{item.name}", value, "an angle [rad]")
+            elif item.name in positive:
                 require_positive(f"drive.{item.name}", value)
             else:
                 require_nonnegative(f"drive.{item.name}", value)
+        for low, high in (("stop_low", "stop_high"), ("limit_low", "limit_high")):
+            if not getattr(self, low) < 0.0 < math.pi < getattr(self, high):
+                raise InputError(f"drive.{low}", (getattr(self, low), getattr(self, high)),
+                                 f"{low} < 0 and {high} > pi [rad]: beyond the cam's travel")
 
     @property
     def rotor_inertia(self) -> float:
@@ -108,12 +154,23 @@ class DriveParameters:
         return tuple(getattr(self, name) for name in PACKED)
 
 
-#: Drive parameters as the compiled equations take them (per drive, one row).
+#: Drive parameters as the compiled equations take them (per drive, one row): first the
+#: :data:`N_RATE_PARAMETERS` that :func:`rates` takes, then the supply limit and the
+#: protection's (limit switches, over-current trip).
 PACKED = ("resistance", "inductance", "torque_constant", "back_emf_constant",
           "rotor_inertia", "rotor_damping", "gear_ratio", "gearhead_stiffness",
           "cam_inertia", "cam_damping", "gearhead_coulomb_torque", "brake_torque",
-          "friction_speed", "supply_voltage")
-(R_, L_, KT_, KB_, J_, BM_, N_, KGH_, JC_, BC_, TC_, TB_, WEPS_, VMAX_) = range(len(PACKED))
+          "friction_speed", "stop_low", "stop_high", "stop_stiffness", "stop_damping",
+          "stop_smoothing", "diode_voltage",
+          "supply_voltage", "limit_low", "limit_high", "trip_current", "trip_time")
+(R_, L_, KT_, KB_, J_, BM_, N_, KGH_, JC_, BC_, TC_, TB_, WEPS_, SLO_, SHI_, SK_, SC_, SEPS_,
+ VD_, VMAX_, LLO_, LHI_, TRIP_I_, TRIP_T_) = range(len(PACKED))
+N_RATE_PARAMETERS = VMAX_
+
+#: Terminal circuits of an unpowered drive (a power-loss fault chooses; a limit switch
+#: or a trip opens the circuit).  The diode's direction is the current's at the cut.
+OPEN, SHORTED, DIODE_FORWARD, DIODE_REVERSE = range(4)
+TERMINALS = {"open": OPEN, "short": SHORTED, "diode": DIODE_FORWARD}
 
 
 @njit(cache=True, error_model="numpy")
@@ -132,41 +189,90 @@ def friction_torque(coulomb, brake_torque, friction_speed, motor_speed, powered,
 
 
 @njit(cache=True, error_model="numpy")
+def brake_capacity(coulomb, brake_torque):
+    """The largest torque [N m] at the motor shaft that a stuck, braked motor holds."""
+    return coulomb + brake_torque
+
+
+@njit(cache=True, error_model="numpy")
+def holding_torque(torque_constant, current, gearhead_stiffness, gear_ratio, motor_angle,
+                   cam_angle):
+    """The torque [N m] the brake must give to keep a stuck motor at rest:
+    K_T i - T_go / n_GH (with omega_M = 0 the rotor equation leaves only these)."""
+    return (torque_constant * current
+            - gearhead_torque(gearhead_stiffness, gear_ratio, motor_angle, cam_angle)
+            / gear_ratio)
+
+
+@njit(cache=True, error_model="numpy")
+def circuit(resistance, inductance, back_emf, diode_voltage, current, motor_speed, voltage,
+            powered, terminal):
+    """The armature circuit: (current that flows [A], di/dt [A/s], d(di/dt)/d(i, omega_M, V),
+    d(flowing current)/di).  Powered: the applied ``voltage``; unpowered: the
+    ``terminal`` circuit (:data:`TERMINALS`)."""
+    if powered:
+        return (current, (voltage - resistance * current - back_emf * motor_speed) / inductance,
+                -resistance / inductance, -back_emf / inductance, 1.0 / inductance, 1.0)
+    if terminal == SHORTED:
+        return (current, (-resistance * current - back_emf * motor_speed) / inductance,
+                -resistance / inductance, -back_emf / inductance, 0.0, 1.0)
+    if terminal == DIODE_FORWARD or terminal == DIODE_REVERSE:
+        sign = 1.0 if terminal == DIODE_FORWARD else -1.0
+        drive = -sign * diode_voltage - back_emf * motor_speed
+        if sign * current > 0.0 or sign * drive > 0.0:
+            flowing = current if sign * current > 0.0 else 0.0
+            return (flowing, (drive - resistance * current) / inductance,
+                    -resistance / inductance, -back_emf / inductance, 0.0,
+                    1.0 if sign * current > 0.0 else 0.0)
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+
+
+@njit(cache=True, error_model="numpy")
 def rates(resistance, inductance, torque_constant, back_emf, rotor_inertia, rotor_damping,
           gear_ratio, gearhead_stiffness, cam_inertia, cam_damping, coulomb, brake_torque,
-          friction_speed, current, motor_angle, motor_speed, cam_angle, cam_speed, voltage,
-          load_torque, powered, brake, jammed):
+          friction_speed, stop_low, stop_high, stop_stiffness, stop_damping, stop_smoothing,
+          diode_voltage, current, motor_angle, motor_speed, cam_angle, cam_speed, voltage,
+          load_torque, powered, brake, jammed, terminal, stuck):
     """d/dt of (i, theta_M, omega_M, theta_C, omega_C) under the applied ``voltage`` [V]
-    and load torque T_L [N m], and the nonzero partial derivatives, in this order:
+    (used when ``powered``) and load torque T_L [N m], and the nonzero partial derivatives,
+    in this order:
 
     di/dt, dtheta_M/dt, domega_M/dt, dtheta_C/dt, domega_C/dt,
     d(di/dt)/d(i, omega_M, V),
     d(domega_M/dt)/d(i, theta_M, omega_M, theta_C),
-    d(domega_C/dt)/d(theta_M, theta_C, omega_C, T_L).
-    (dtheta_M/dt = omega_M and dtheta_C/dt = omega_C, unless jammed.)
+    d(domega_C/dt)/d(theta_M, theta_C, omega_C, T_L),
+    d(dtheta_M/dt)/d omega_M, d(dtheta_C/dt)/d omega_C (1, or 0 when locked).
+    ``terminal``: the unpowered circuit; ``stuck``: the braked motor is held at rest;
+    ``jammed``: the cam is locked.
     """
-    i = current if powered else 0.0
     n, k = gear_ratio, gearhead_stiffness
+    i, di, di_i, di_w, di_v, flowing_slope = circuit(resistance, inductance, back_emf,
+                                                     diode_voltage, current, motor_speed,
+                                                     voltage, powered, terminal)
     t_go = gearhead_torque(k, n, motor_angle, cam_angle)
-    friction, friction_slope = friction_torque(coulomb, brake_torque, friction_speed,
-                                               motor_speed, powered, brake)
-    if powered:
-        di = (voltage - resistance * i - back_emf * motor_speed) / inductance
-        di_i, di_w, di_v = -resistance / inductance, -back_emf / inductance, 1.0 / inductance
-        dw_i = torque_constant / rotor_inertia
+    if stuck:
+        dw, dw_i, dw_tm, dw_w, dw_tc, tm_w, theta_m_rate = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     else:
-        di, di_i, di_w, di_v, dw_i = 0.0, 0.0, 0.0, 0.0, 0.0
-    dw = (torque_constant * i - rotor_damping * motor_speed - t_go / n - friction) / rotor_inertia
-    dw_tm = -k / (n * n * rotor_inertia)
-    dw_w = -(rotor_damping + friction_slope) / rotor_inertia
-    dw_tc = k / (n * rotor_inertia)
+        friction, friction_slope = friction_torque(coulomb, brake_torque, friction_speed,
+                                                   motor_speed, powered, brake)
+        dw = (torque_constant * i - rotor_damping * motor_speed - t_go / n
+              - friction) / rotor_inertia
+        dw_i = torque_constant * flowing_slope / rotor_inertia
+        dw_tm = -k / (n * n * rotor_inertia)
+        dw_w = -(rotor_damping + friction_slope) / rotor_inertia
+        dw_tc = k / (n * rotor_inertia)
+        tm_w, theta_m_rate = 1.0, motor_speed
     if jammed:
-        return (di, motor_speed, dw, 0.0, 0.0, di_i, di_w, di_v, dw_i, dw_tm, dw_w, dw_tc,
-                0.0, 0.0, 0.0, 0.0)
-    dc = (t_go - cam_damping * cam_speed - load_torque) / cam_inertia
-    return (di, motor_speed, dw, cam_speed, dc, di_i, di_w, di_v, dw_i, dw_tm, dw_w, dw_tc,
-            k / (n * cam_inertia), -k / cam_inertia, -cam_damping / cam_inertia,
-            -1.0 / cam_inertia)
+        return (di, theta_m_rate, dw, 0.0, 0.0, di_i, di_w, di_v, dw_i, dw_tm, dw_w, dw_tc,
+                0.0, 0.0, 0.0, 0.0, tm_w, 0.0)
+    stop, stop_theta, stop_omega = end_stop.torque(stop_low, stop_high, stop_stiffness,
+                                                   stop_damping, stop_smoothing, cam_angle,
+                                                   cam_speed)
+    dc = (t_go - cam_damping * cam_speed - load_torque + stop) / cam_inertia
+    return (di, theta_m_rate, dw, cam_speed, dc, di_i, di_w, di_v, dw_i, dw_tm, dw_w, dw_tc,
+            k / (n * cam_inertia), (stop_theta - k) / cam_inertia,
+            (stop_omega - cam_damping) / cam_inertia, -1.0 / cam_inertia, tm_w, 1.0)
 
 
 def free_steady_state(p: DriveParameters, voltage: float) -> tuple[float, float]:

@@ -1,0 +1,168 @@
+"""State events of the drives: what a guard crossing does (both integration paths).
+
+The guards and the rule of which crossing is an event are compiled
+(:mod:`switchtwin.parts.protection`, :func:`switchtwin.equations.guards`); an
+integrator stops at the first crossing and calls :meth:`StateEvents.handle`, which
+maps the drives' mode and the state:
+
+- a **limit switch** or an **over-current trip** opens the drive (open circuit,
+  its current set to 0, its brake engaged if the design has one);
+- the over-current guard only starts and stops the trip's timer: the trip itself
+  is a deadline (:meth:`StateEvents.next_deadline`) that the integrator stops at;
+- a braked motor **sticks** (held at rest, omega_M = 0) where its speed passes 0
+  with a holding torque within the brake's capacity, and **slips** where the
+  holding torque exceeds it.
+
+A drive that loses power (a fault, a limit switch, a trip) goes through
+:func:`cut`; at every segment's start :meth:`StateEvents.settle` sticks a braked
+motor that is at rest and can be held (a brake engaged on a still shaft).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from switchtwin import equations as eq
+from switchtwin.parts import drive as drive_part
+from switchtwin.parts import protection
+from switchtwin.parts.drive import CURRENT, MOTOR_SPEED
+
+
+def cut(system, mode, x: NDArray, indices: NDArray, terminal: str = "open"):
+    """``mode`` and ``x`` with the ``indices`` drives unpowered, their terminals in the
+    ``terminal`` circuit ("open", "short", "diode": conducting the current's direction at
+    the cut), their brakes engaged if the design has one; an open circuit's current is
+    set to 0."""
+    indices = np.asarray(indices, dtype=int)
+    code = np.full(indices.size, drive_part.TERMINALS[terminal])
+    current = x[system.layout.unit_state[indices, CURRENT]]
+    if terminal == "diode":
+        code = np.where(current >= 0.0, drive_part.DIODE_FORWARD, drive_part.DIODE_REVERSE)
+    powered, engaged = mode.powered.copy(), mode.brake_engaged.copy()
+    terminals, stuck = mode.terminal.copy(), mode.stuck.copy()
+    powered[indices] = False
+    engaged[indices] = system.design.brake
+    terminals[indices] = code
+    stuck[indices] = False
+    x = x.copy()
+    if terminal == "open":
+        x[system.layout.unit_state[indices, CURRENT]] = 0.0
+    return replace(mode, powered=powered, brake_engaged=engaged, terminal=terminals,
+                   stuck=stuck), x
+
+
+class StateEvents:
+    """The state events of one run of ``system`` (it keeps the trip timers)."""
+
+    def __init__(self, system) -> None:
+        self.system = system
+        self.deadlines: dict[int, float] = {}
+        self.log: list[tuple[float, str]] = []
+
+    def _name(self, drive: int) -> str:
+        return self.system.drive_names[drive]
+
+    def handle(self, guard: int, drive: int, t: float, mode, x: NDArray):
+        """Apply the event of ``guard`` on ``drive`` at ``t``: (mode, x, label), label None
+        where only a timer changed."""
+        name = self._name(drive)
+        if guard == protection.CURRENT:
+            current = abs(float(x[self.system.layout.unit_state[drive, CURRENT]]))
+            level = self.system.assembly.units[drive].parameters.trip_current
+            if current >= level:
+                delay = self.system.assembly.units[drive].parameters.trip_time
+                self.deadlines.setdefault(drive, t + delay)
+            else:
+                self.deadlines.pop(drive, None)
+            return mode, x, None
+        if guard == protection.LIMIT:
+            mode, x = cut(self.system, mode, x, [drive])
+            label = f"limit switch {name}"
+        elif guard == protection.SLIP:
+            stuck = mode.stuck.copy()
+            stuck[drive] = False
+            mode, label = replace(mode, stuck=stuck), f"brake slips {name}"
+        else:
+            mode, x = self._stick(mode, x, drive)
+            label = f"brake holds {name}"
+        if not mode.powered[drive]:
+            self.deadlines.pop(drive, None)
+        self.log.append((t, label))
+        return mode, x, label
+
+    def _stick(self, mode, x: NDArray, drive: int):
+        stuck = mode.stuck.copy()
+        stuck[drive] = True
+        x = x.copy()
+        x[self.system.layout.unit_state[drive, MOTOR_SPEED]] = 0.0
+        return replace(mode, stuck=stuck), x
+
+    def next_deadline(self) -> float:
+        """The earliest pending trip [s] (inf: none)."""
+        return min(self.deadlines.values(), default=math.inf)
+
+    def trip(self, t: float, mode, x: NDArray):
+        """Trip every drive whose deadline is due at ``t``: (mode, x, label)."""
+        due = sorted(d for d, moment in self.deadlines.items() if moment <= t + 1e-12)
+        for d in due:
+            del self.deadlines[d]
+        due = [d for d in due if mode.powered[d]]
+        if not due:
+            return mode, x, None
+        mode, x = cut(self.system, mode, x, due)
+        label = "over-current trip " + "+".join(self._name(d) for d in due)
+        self.log.append((t, label))
+        return mode, x, label
+
+    def settle(self, mode, x: NDArray):
+        """Stick every braked, unpowered, slipping motor that is at rest and can be held;
+        forget the timers of unpowered drives.  Returns (mode, x)."""
+        for d in list(self.deadlines):
+            if not mode.powered[d]:
+                del self.deadlines[d]
+        speed = x[self.system.layout.unit_state[:, MOTOR_SPEED]]
+        candidates = np.flatnonzero(~mode.powered & mode.brake_engaged & ~mode.stuck
+                                    & (np.abs(speed) < 1e-9))
+        if candidates.size:
+            packed = mode.packed()[0]
+            for d in candidates:
+                holding = eq.holding_guard(x, self.system.packed.unit_state[d],
+                                           self.system.packed.drive_par[d], packed, d)
+                if holding >= 0.0:
+                    mode, x = self._stick(mode, x, int(d))
+                    self.log.append((math.nan, f"brake holds {self._name(int(d))}"))
+        return mode, x
+
+    def crossings(self, before: NDArray, after: NDArray) -> NDArray:
+        """Which guards' change from ``before`` to ``after`` (D, N_GUARDS) is an event."""
+        out = np.zeros(before.shape, dtype=bool)
+        for d, k in zip(*np.nonzero(before != after), strict=True):
+            out[d, k] = protection.crossed(int(k), before[d, k], after[d, k])
+        return out
+
+    @staticmethod
+    def crossed(guard: int, before: float, after: float) -> bool:
+        """Whether one guard's change is an event (:func:`protection.crossed`)."""
+        return bool(protection.crossed(int(guard), float(before), float(after)))
+
+    @staticmethod
+    def is_stick(guard: int) -> bool:
+        return guard == protection.STICK
+
+    def can_stick(self, mode, x: NDArray, index: int) -> bool:
+        """Whether drive ``index``'s brake can hold its motor at state ``x``."""
+        return eq.holding_guard(np.ascontiguousarray(x, dtype=float),
+                                self.system.packed.unit_state[index],
+                                self.system.packed.drive_par[index], mode.packed()[0],
+                                index) >= 0.0
+
+    def guards(self, mode, x: NDArray) -> NDArray:
+        """Every drive's guards at ``x`` (D, N_GUARDS)."""
+        out = np.empty((self.system.layout.n_drives, protection.N_GUARDS))
+        eq.guards(np.ascontiguousarray(x, dtype=float), self.system.packed, mode.packed()[0],
+                  out)
+        return out

@@ -1,0 +1,58 @@
+"""Drive protection and the brake's stick-slip switches, as guards of state events.
+
+Each drive is watched by four guards, continuous functions of its state whose
+sign change is an event (:mod:`switchtwin.events` says what each event does):
+
+- **limit switch** (powered drives): ``min(theta_C - limit_low, limit_high - theta_C)``;
+  falling through 0 the cam has passed a limit switch, which opens the drive;
+- **over-current** (powered drives): ``|i| - I_trip``; rising through 0 starts the
+  trip's timer, falling through 0 stops it; ``trip_time`` over the limit trips the
+  drive open;
+- **slip** (a braked motor held stuck): ``capacity - |holding torque|``
+  (:func:`switchtwin.parts.drive.brake_capacity`, :func:`~switchtwin.parts.drive.holding_torque`);
+  falling through 0 the brake lets go and the shaft slips;
+- **stick** (a braked, unpowered motor that slips): ``omega_M``; passing 0 with a
+  holding torque within the capacity, the brake holds the shaft again.
+
+:func:`crossed` is the one rule of which sign change is an event; both
+integration paths locate the first crossing in a step and hand it on.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+#: Guard columns per drive.
+LIMIT, CURRENT, SLIP, STICK = range(4)
+N_GUARDS = 4
+GUARD_NAMES = ("limit switch", "over-current", "brake slips", "brake holds")
+
+
+@njit(cache=True, error_model="numpy")
+def limit_guard(limit_low, limit_high, cam_angle):
+    """> 0 while the cam is between its limit switches [rad]."""
+    return min(cam_angle - limit_low, limit_high - cam_angle)
+
+
+@njit(cache=True, error_model="numpy")
+def current_guard(trip_current, current):
+    """> 0 while the current is above the trip level [A]."""
+    return abs(current) - trip_current
+
+
+@njit(cache=True, error_model="numpy")
+def slip_guard(capacity, holding):
+    """> 0 while a brake holds the torque it must [N m]."""
+    return capacity - abs(holding)
+
+
+@njit(cache=True, error_model="numpy")
+def crossed(kind, before, after):
+    """Whether a guard of ``kind`` going from ``before`` to ``after`` is an event."""
+    if kind == LIMIT:
+        return before > 0.0 >= after
+    if kind == CURRENT:
+        return (before > 0.0) != (after > 0.0)
+    if kind == SLIP:
+        return before >= 0.0 > after
+    return before != 0.0 and (before > 0.0) != (after > 0.0)

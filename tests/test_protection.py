@@ -1,0 +1,222 @@
+"""End stops, limit switches, the over-current trip, terminal circuits and the stick-slip
+brake: the parts' laws against closed forms and potentials, and their events on the switch
+(both integration paths)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from switchtwin.design import load_design
+from switchtwin.faults import PowerLoss, SensorFreeze
+from switchtwin.parts import drive as drive_part
+from switchtwin.parts import end_stop, protection
+from switchtwin.scenarios import load_scenario, run_scenario
+from switchtwin.simulate import SolverSettings
+
+DESIGN = load_design()
+DRIVE = DESIGN.drive
+REFERENCE = SolverSettings(path="reference", rtol=1e-5)
+
+
+def forward(duration: float = 3.0, **changes):
+    return dataclasses.replace(load_scenario("normal"), duration=duration, **changes)
+
+
+def with_drive(**values):
+    return dataclasses.replace(DESIGN, drive=dataclasses.replace(DRIVE, **values), drives=())
+
+
+# -- the laws -------------------------------------------------------------------------------
+def test_end_stop_torque_derives_from_its_potential_and_is_bounded() -> None:
+    """Without damping the stop's torque is -dV/dtheta of V = k R(overtravel) (so a closed
+    path in and out of the stop does no work), it is zero inside the travel, never pulls,
+    and stays within k x overtravel; its analytic slopes equal central differences."""
+    p = DRIVE
+    low, high, k, eps = p.stop_low, p.stop_high, p.stop_stiffness, p.stop_smoothing
+    theta = np.linspace(low - 20 * eps, high + 20 * eps, 40001)
+    torque = np.array([end_stop.torque(low, high, k, 0.0, eps, t, 0.0)[0] for t in theta])
+    inside = (theta > low) & (theta < high)
+    assert np.all(torque[inside] == 0.0)
+    assert np.all(torque[theta >= high] <= 0.0) and np.all(torque[theta <= low] >= 0.0)
+    overtravel = np.maximum(theta - high, low - theta)
+    assert np.all(np.abs(torque) <= k * np.maximum(overtravel, 0.0) + 1e-12)
+    # Work of the torque out and back along theta (trapezoid): zero to the quadrature.
+    work = np.trapezoid(torque, theta)
+    assert abs(work) <= 1e-9 * np.abs(torque).max() * (theta[-1] - theta[0])
+    # Slopes against central differences (with damping), in the onset and beyond it.
+    for angle, speed in ((high + 0.3 * eps, 0.4), (high + 5 * eps, -0.1), (low - 2 * eps, 0.2)):
+        value, d_theta, d_omega = end_stop.torque(low, high, k, p.stop_damping, eps, angle,
+                                                  speed)
+        h = 1e-4 * eps
+        plus = end_stop.torque(low, high, k, p.stop_damping, eps, angle + h, speed)[0]
+        minus = end_stop.torque(low, high, k, p.stop_damping, eps, angle - h, speed)[0]
+        assert d_theta == pytest.approx((plus - minus) / (2 * h), rel=1e-5)
+        plus = end_stop.torque(low, high, k, p.stop_damping, eps, angle, speed + 1e-6)[0]
+        minus = end_stop.torque(low, high, k, p.stop_damping, eps, angle, speed - 1e-6)[0]
+        assert d_omega == pytest.approx((plus - minus) / 2e-6, rel=1e-5)
+
+
+def _circuit(terminal, current, speed):
+    p = DRIVE
+    return drive_part.circuit(p.resistance, p.inductance, p.back_emf_constant,
+                              p.diode_voltage, current, speed, 0.0, False, terminal)
+
+
+def test_terminal_circuits_against_their_equations() -> None:
+    """Open: nothing flows; shorted: L di/dt = -R i - K_b w, so a motor turning at w
+    settles at i = -K_b w / R and brakes with K_T K_b / R (0.59 N m s/rad at the motor
+    with the paper's constants); diode: conducts only its own direction."""
+    p = DRIVE
+    assert _circuit(drive_part.OPEN, 3.0, 100.0)[:2] == (0.0, 0.0)
+    speed = 80.0
+    settled = -p.back_emf_constant * speed / p.resistance
+    flowing, rate = _circuit(drive_part.SHORTED, settled, speed)[:2]
+    assert flowing == settled and abs(rate) <= 1e-12 * abs(settled) / p.inductance
+    braking = -p.torque_constant * settled / speed
+    assert braking == pytest.approx(p.torque_constant * p.back_emf_constant / p.resistance)
+    # A forward diode carries a positive current down through -V_f - R i - K_b w ...
+    flowing, rate = _circuit(drive_part.DIODE_FORWARD, 2.0, 10.0)[:2]
+    assert flowing == 2.0
+    assert rate == pytest.approx((-p.diode_voltage - p.resistance * 2.0
+                                  - p.back_emf_constant * 10.0) / p.inductance)
+    # ... blocks once it is 0 under a back EMF that reverse-biases it ...
+    assert _circuit(drive_part.DIODE_FORWARD, 0.0, 10.0)[:2] == (0.0, 0.0)
+    # ... and conducts again when the motor is driven backwards past V_f / K_b.
+    flowing, rate = _circuit(drive_part.DIODE_FORWARD, 0.0, -10.0)[:2]
+    assert flowing == 0.0 and rate > 0.0
+    assert _circuit(drive_part.DIODE_REVERSE, 0.0, 10.0)[1] < 0.0
+
+
+def test_crossing_rules() -> None:
+    assert protection.crossed(protection.LIMIT, 0.1, -1e-9)
+    assert not protection.crossed(protection.LIMIT, -0.1, -0.2)
+    assert protection.crossed(protection.CURRENT, -1.0, 0.5)
+    assert protection.crossed(protection.CURRENT, 0.5, -1.0)
+    assert protection.crossed(protection.SLIP, 0.0, -1e-6)
+    assert protection.crossed(protection.STICK, 2.0, -1.0)
+    assert not protection.crossed(protection.STICK, 0.0, 1.0)   # a slip from rest
+
+
+def test_protection_values_are_checked() -> None:
+    from switchtwin.errors import InputError
+
+    with pytest.raises(InputError, match="limit_low"):
+        dataclasses.replace(DRIVE, limit_low=0.1)
+    with pytest.raises(InputError, match="trip_current"):
+        dataclasses.replace(DRIVE, trip_current=0.0)
+
+
+# -- events on the switch ---------------------------------------------------------------
+def test_a_frozen_sensor_ends_at_a_limit_switch_not_hundreds_of_amperes() -> None:
+    """B1M1's angle sensor freezes mid-throw: its controller drives the cam on at the speed
+    limit, the limit switch 3 deg beyond the travel opens the drive and the cam coasts
+    into its end stop.  The current stays within the controller's 19 A limit and the
+    overtravel within what the stop's stiffness allows for the cam's energy."""
+    scenario = forward(faults=(SensorFreeze("B1M1", 1.5),))
+    run = run_scenario(DESIGN, scenario)
+    result = run.result
+    assert "limit switch B1M1" in result.attrs["events"]
+    current = result.signal("current", drive="B1M1")
+    assert np.abs(result.dataset["current"]).max() <= 20.0
+    cut = float(result.attrs["events"].split("limit switch B1M1 at ")[1].split(" s")[0])
+    after = result.time > cut + 1e-9
+    assert np.all(current[after] == 0.0)
+    angle = result.signal("cam_angle", drive="B1M1")
+    assert math.degrees(angle[result.time <= cut].max()) <= 183.0 + 0.05
+    # Beyond the stop: the drive's kinetic energy at the cut (rotor through the gear and
+    # cam) bounds the stop's strain energy k d^2 / 2.
+    speed = result.signal("cam_speed", drive="B1M1")
+    energy = 0.5 * (DRIVE.rotor_inertia * DRIVE.gear_ratio**2 + DRIVE.cam_inertia) * (
+        np.abs(speed).max() ** 2)
+    depth = math.sqrt(2 * energy / DRIVE.stop_stiffness) + DRIVE.stop_smoothing
+    assert angle.max() <= DRIVE.stop_high + depth
+
+
+def test_limit_switch_event_is_the_same_on_both_paths() -> None:
+    scenario = forward(faults=(SensorFreeze("B1M1", 1.5),))
+    fast = run_scenario(DESIGN, scenario).result
+    reference = run_scenario(DESIGN, scenario, REFERENCE).result
+
+    def moment(result):
+        return float(result.attrs["events"].split("limit switch B1M1 at ")[1].split(" s")[0])
+
+    assert abs(moment(fast) - moment(reference)) <= 1e-3
+    # On the output grid (the event samples sit where each path located the event), to
+    # 0.1 % of the runaway's travel, the fast path's accuracy on runaways (test_fast.py).
+    grid = [np.abs(r.time / 1e-3 - np.round(r.time / 1e-3)) < 1e-6 for r in (fast, reference)]
+    ours = fast.signal("cam_angle", drive="B1M1")[grid[0]]
+    truth = reference.signal("cam_angle", drive="B1M1")[grid[1]]
+    assert np.abs(ours - truth).max() <= 1e-3 * np.ptp(truth)
+
+
+def test_over_current_trip_opens_the_drive_after_its_time() -> None:
+    """With the trip set at 6 A for 20 ms, the throw's currents (about 9-12 A at B1) trip
+    the drives: each trips 20 ms after its current first exceeds 6 A, and carries no
+    current after; with a 10-s trip time nothing trips."""
+    design = with_drive(trip_current=6.0, trip_time=0.02)
+    result = run_scenario(design, forward()).result
+    events = result.attrs["events"]
+    assert "over-current trip" in events
+    for drive in ("B1M1",):
+        current = result.signal("current", drive=drive)
+        first = result.time[np.argmax(np.abs(current) > 6.0)]
+        tripped = [e for e in events.split("; ") if "over-current trip" in e and drive in e]
+        assert tripped, events
+        moment = float(tripped[0].split(" at ")[1].split(" s")[0])
+        assert abs(moment - (first + 0.02)) <= 1.5e-3        # the first crossing, sampled at 1 ms
+        assert np.all(current[result.time > moment + 1e-9] == 0.0)
+    patient = with_drive(trip_current=6.0, trip_time=10.0)
+    assert "over-current" not in run_scenario(patient, forward()).result.attrs["events"]
+
+
+@pytest.mark.parametrize("terminal", ["short", "diode"])
+def test_power_loss_terminal_models(terminal) -> None:
+    """B1 loses power mid-throw.  Shorted, its drives carry a generated current that
+    brakes them (opposite to the speed); with a freewheel diode the current keeps its
+    direction and decays; open, nothing flows."""
+    fault = PowerLoss((), 1.8, bearer="B1", terminal=terminal)
+    result = run_scenario(DESIGN, forward(faults=(fault,))).result
+    after = result.time > 1.8 + 1e-9
+    current = result.signal("current", drive="B1M1")[after]
+    speed = result.signal("motor_speed", drive="B1M1")[after]
+    if terminal == "short":
+        # Once the powered current has decayed (L / R = 5 ms: after 30 ms), the generated
+        # current opposes the speed wherever the motor turns.
+        settled = result.time[after] > 1.8 + 0.03
+        moving = settled & (np.abs(speed) > 5.0)
+        assert moving.sum() > 100
+        assert np.all(current[moving] * speed[moving] < 0.0)
+        assert np.abs(current).max() > 1.0
+    else:
+        before = result.signal("current", drive="B1M1")[~after][-1]
+        assert np.all(np.sign(current[np.abs(current) > 1e-9]) == np.sign(before))
+    open_run = run_scenario(DESIGN, forward(faults=(PowerLoss((), 1.8, bearer="B1"),))).result
+    assert np.all(open_run.signal("current", drive="B1M1")[open_run.time > 1.8 + 1e-9] == 0.0)
+
+
+def test_the_brake_holds_without_creep_and_slips_above_its_capacity() -> None:
+    """B1 loses power with its brake engaged: once its motors stop, the brake holds them
+    (stick) and the motor angle does not move at all while it holds, under the torque the
+    rails put on it (the tanh law it replaces crept ~0.8 deg/s at the cam).  A brake
+    weaker than that torque slips."""
+    scenario = forward(duration=4.0, faults=(PowerLoss((), 1.8, bearer="B1"),), brake=True)
+    result = run_scenario(DESIGN, scenario).result
+    events = result.attrs["events"]
+    assert "brake holds B1M1" in events, events
+    held = [e for e in events.split("; ") if e.startswith("brake holds B1M1")][0]
+    moment = float(held.split(" at ")[1].split(" s")[0]) if " at " in held else 1.8
+    window = result.time > moment + 1e-9
+    motor = result.signal("motor_angle", drive="B1M1")[window]
+    assert np.ptp(motor) == 0.0
+    holding = np.abs(result.signal("friction_torque", drive="B1M1")[window])
+    capacity = DRIVE.brake_torque + DRIVE.gearhead_coulomb_torque
+    assert holding.max() <= capacity * (1 + 1e-9)
+    assert holding.max() > 0.05 * capacity                 # it does hold something
+    weak = dataclasses.replace(DESIGN, drive=dataclasses.replace(
+        DRIVE, brake_torque=0.1 * holding.max()), drives=())
+    slipped = run_scenario(weak, scenario).result.attrs["events"]
+    assert "brake slips B1M1" in slipped or "brake holds B1M1" not in slipped, slipped
