@@ -485,10 +485,12 @@ def guards(x, sw, mode, out):
             out[d, protection.LIMIT] = protection.limit_guard(p[LLO_], p[LHI_], x[s[U_TC]])
             out[d, protection.CURRENT] = protection.current_guard(p[TRIP_I_], x[s[U_I]])
         elif mode[d, BRAKE_] > 0.5:
+            holding = holding_guard(x, s, p, mode, d)
             if mode[d, STUCK_] > 0.5:
-                out[d, protection.SLIP] = holding_guard(x, s, p, mode, d)
+                out[d, protection.SLIP] = holding
             else:
-                out[d, protection.STICK] = x[s[U_WM]]
+                out[d, protection.STICK] = protection.stick_guard(p[WEPS_], x[s[U_WM]],
+                                                                  holding)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -508,8 +510,7 @@ def first_event(sw, mode, before, after, span, y0, y1, f0, f1, scratch, found):
     """The first guard crossing in a step of ``span`` [s] from ``y0`` to ``y1`` (rates
     ``f0``, ``f1``), whose guards (D, N_GUARDS) at the ends are ``before`` and
     ``after``: (s, drive, guard) of the earliest crossing, located on the step's Hermite
-    interpolant to 1e-10 of the step by bisection (a brake's sticking counts only where
-    it can hold), or (2, -1, -1) if none.  ``scratch`` (D, N_GUARDS) and ``found`` (N,)
+    interpolant to 1e-10 of the step by bisection, or (2, -1, -1) if none.  ``scratch`` (D, N_GUARDS) and ``found`` (N,)
     are work arrays; ``found`` ends holding the state at the crossing."""
     best_s, best_d, best_k = 2.0, -1, -1
     for d in range(before.shape[0]):
@@ -525,13 +526,8 @@ def first_event(sw, mode, before, after, span, y0, y1, f0, f1, scratch, found):
                     hi = mid
                 else:
                     lo = mid
-            if hi >= best_s:
-                continue
-            if k == protection.STICK:
-                hermite(hi, span, y0, y1, f0, f1, found)
-                if holding_guard(found, sw.unit_state[d], sw.drive_par[d], mode, d) < 0.0:
-                    continue
-            best_s, best_d, best_k = hi, d, k
+            if hi < best_s:
+                best_s, best_d, best_k = hi, d, k
     if best_d >= 0:
         hermite(best_s, span, y0, y1, f0, f1, found)
     return best_s, best_d, best_k

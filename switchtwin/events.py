@@ -9,13 +9,13 @@ maps the drives' mode and the state:
   its current set to 0, its brake engaged if the design has one);
 - the over-current guard only starts and stops the trip's timer: the trip itself
   is a deadline (:meth:`StateEvents.next_deadline`) that the integrator stops at;
-- a braked motor **sticks** (held at rest, omega_M = 0) where its speed passes 0
-  with a holding torque within the brake's capacity, and **slips** where the
-  holding torque exceeds it.
+- a braked motor **sticks** (held at rest, omega_M = 0) where it turns slower than
+  its friction law's regularisation speed with a holding torque within the brake's
+  capacity, and **slips** where the holding torque exceeds it.
 
 A drive that loses power (a fault, a limit switch, a trip) goes through
 :func:`cut`; at every segment's start :meth:`StateEvents.settle` sticks a braked
-motor that is at rest and can be held (a brake engaged on a still shaft).
+motor that is (nearly) at rest and can be held (a brake engaged on a still shaft).
 """
 
 from __future__ import annotations
@@ -124,15 +124,11 @@ class StateEvents:
         for d in list(self.deadlines):
             if not mode.powered[d]:
                 del self.deadlines[d]
-        speed = x[self.system.layout.unit_state[:, MOTOR_SPEED]]
-        candidates = np.flatnonzero(~mode.powered & mode.brake_engaged & ~mode.stuck
-                                    & (np.abs(speed) < 1e-9))
+        candidates = np.flatnonzero(~mode.powered & mode.brake_engaged & ~mode.stuck)
         if candidates.size:
-            packed = mode.packed()[0]
+            guards = self.guards(mode, x)
             for d in candidates:
-                holding = eq.holding_guard(x, self.system.packed.unit_state[d],
-                                           self.system.packed.drive_par[d], packed, d)
-                if holding >= 0.0:
+                if guards[d, protection.STICK] <= 0.0:
                     mode, x = self._stick(mode, x, int(d))
                     self.log.append((math.nan, f"brake holds {self._name(int(d))}"))
         return mode, x
@@ -148,17 +144,6 @@ class StateEvents:
     def crossed(guard: int, before: float, after: float) -> bool:
         """Whether one guard's change is an event (:func:`protection.crossed`)."""
         return bool(protection.crossed(int(guard), float(before), float(after)))
-
-    @staticmethod
-    def is_stick(guard: int) -> bool:
-        return guard == protection.STICK
-
-    def can_stick(self, mode, x: NDArray, index: int) -> bool:
-        """Whether drive ``index``'s brake can hold its motor at state ``x``."""
-        return eq.holding_guard(np.ascontiguousarray(x, dtype=float),
-                                self.system.packed.unit_state[index],
-                                self.system.packed.drive_par[index], mode.packed()[0],
-                                index) >= 0.0
 
     def guards(self, mode, x: NDArray) -> NDArray:
         """Every drive's guards at ``x`` (D, N_GUARDS)."""

@@ -129,8 +129,13 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
     for index, segment in enumerate(trajectory.segments):
         rows = trajectory.segment == index
         mode = segment.mode
+        # What flows: an open circuit carries nothing, a diode only its own direction.
         flowing = mode.powered | (mode.terminal != drive_part.OPEN)
         current[rows] = np.where(flowing, current[rows], 0.0)
+        forward = ~mode.powered & (mode.terminal == drive_part.DIODE_FORWARD)
+        reverse = ~mode.powered & (mode.terminal == drive_part.DIODE_REVERSE)
+        current[rows] = np.where(forward, np.maximum(current[rows], 0.0), current[rows])
+        current[rows] = np.where(reverse, np.minimum(current[rows], 0.0), current[rows])
     per_drive = {
         "current": current, "voltage": outputs["voltage"], "motor_angle": sensors.motor_angle,
         "motor_speed": sensors.motor_speed, "cam_angle": sensors.cam_angle,

@@ -181,12 +181,9 @@ class StateWatch(Protocol):
 
     def crossed(self, guard: int, before: float, after: float) -> bool: ...
 
-    def is_stick(self, guard: int) -> bool: ...
 
     def handle(self, guard: int, index: int, t: float, mode: Any, x: NDArray
                ) -> tuple[Any, NDArray, str | None]: ...
-
-    def can_stick(self, mode: Any, x: NDArray, index: int) -> bool: ...
 
     def next_deadline(self) -> float: ...
 
@@ -210,11 +207,8 @@ def _first_crossing(watch: StateWatch, mode: Any, before: NDArray, after: NDArra
                 hi = mid
             else:
                 lo = mid
-        if best is not None and hi >= best[0]:
-            continue
-        if watch.is_stick(guard) and not watch.can_stick(mode, dense(hi), int(index)):
-            continue
-        best = (hi, int(index), int(guard))
+        if best is None or hi < best[0]:
+            best = (hi, int(index), int(guard))
     return best
 
 

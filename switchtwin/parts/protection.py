@@ -11,8 +11,12 @@ sign change is an event (:mod:`switchtwin.events` says what each event does):
 - **slip** (a braked motor held stuck): ``capacity - |holding torque|``
   (:func:`switchtwin.parts.drive.brake_capacity`, :func:`~switchtwin.parts.drive.holding_torque`);
   falling through 0 the brake lets go and the shaft slips;
-- **stick** (a braked, unpowered motor that slips): ``omega_M``; passing 0 with a
-  holding torque within the capacity, the brake holds the shaft again.
+- **stick** (a braked, unpowered motor that slips):
+  ``max(|omega_M| - omega_eps, |holding torque| - capacity)``; falling through 0 the
+  shaft is slower than the friction law's regularisation speed omega_eps and the
+  torque on it is within the brake's capacity, so the brake holds it again (below
+  omega_eps the regularised slip law would let it creep at
+  ``omega_eps atanh(T / capacity)``: that is the creep this event removes).
 
 :func:`crossed` is the one rule of which sign change is an event; both
 integration paths locate the first crossing in a step and hand it on.
@@ -47,12 +51,18 @@ def slip_guard(capacity, holding):
 
 
 @njit(cache=True, error_model="numpy")
+def stick_guard(friction_speed, motor_speed, slip):
+    """> 0 while a slipping, braked shaft cannot be held: faster than the regularisation
+    speed [rad/s], or under more torque than the brake holds (``slip`` is
+    :func:`slip_guard`'s value)."""
+    return max(abs(motor_speed) - friction_speed, -slip)
+
+
+@njit(cache=True, error_model="numpy")
 def crossed(kind, before, after):
     """Whether a guard of ``kind`` going from ``before`` to ``after`` is an event."""
-    if kind == LIMIT:
-        return before > 0.0 >= after
     if kind == CURRENT:
         return (before > 0.0) != (after > 0.0)
     if kind == SLIP:
         return before >= 0.0 > after
-    return before != 0.0 and (before > 0.0) != (after > 0.0)
+    return before > 0.0 >= after
