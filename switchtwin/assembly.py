@@ -157,8 +157,7 @@ class Assembly:
         key = (spec.rail, tuple(b.position for b in bearers))
         if key not in built:
             fe_rail = spec.rail.build()
-            damping = fe_rail.rayleigh_damping(spec.rail.damping.ratio_first_lateral,
-                                               spec.rail.damping.ratio_first_vertical)
+            damping = spec.rail.damping.build(fe_rail)
             nodes = tuple(fe_rail.node_at(b.position) for b in bearers)
             if self.rail_basis == "full":
                 modal = ModalRail.full(fe_rail, list(nodes), damping)

@@ -17,8 +17,8 @@ from switchtwin.parts.hopper import HopperLink
 from switchtwin.parts.paper_contact import PaperLaw
 from switchtwin.parts.pin_in_slot import PinInSlot
 from switchtwin.control.cascade import CascadeGains
-from switchtwin.errors import InputError, require_int_range
-from switchtwin.rail import MAX_ELEMENTS, ClampedRail, RailSection
+from switchtwin.errors import InputError, require_finite, require_int_range
+from switchtwin.rail import MAX_ELEMENTS, ClampedRail, ModalDamping, RailSection, RayleighDamping
 from switchtwin.rail.clamped import STANDARD_GRAVITY
 from switchtwin.tables import Table, read_toml
 
@@ -35,6 +35,8 @@ BUNDLED = {"repoint": "repoint.toml", "long-stub": "long-stub.toml",
            "repoint-single-drive": "repoint-single-drive.toml"}
 #: Contact laws a design may name.
 CONTACT_LAWS = ("pin-in-slot", "paper")
+#: Rail damping laws a design may name.
+RAIL_DAMPING_MODELS = ("modal", "rayleigh")
 #: Rail bases a design may name.
 RAIL_BASES = ("reduced", "full")
 #: Largest number of bearers and of rails a design may have.
@@ -44,10 +46,25 @@ MAX_RAILS = 8
 
 @dataclass(frozen=True)
 class RailDamping:
-    """Rayleigh damping ratios [-] at the first lateral and first vertical modes."""
+    """The rail's damping law (``[rail.damping]``), ratios [-].
 
-    ratio_first_lateral: float
-    ratio_first_vertical: float
+    ``model = "modal"``: constant modal damping, ``ratio`` for every mode of the rail's
+    basis, or ``ratios`` one per mode (lowest first; then ``ratio`` is unused).
+    ``model = "rayleigh"``: D = phi1 M + phi2 K with ``ratio_first_lateral`` and
+    ``ratio_first_vertical`` at the first lateral and first vertical frequency."""
+
+    model: str
+    ratio: float = 0.0
+    ratios: tuple[float, ...] = ()
+    ratio_first_lateral: float = 0.0
+    ratio_first_vertical: float = 0.0
+
+    def build(self, rail: ClampedRail, field: str = "rail.damping"
+              ) -> RayleighDamping | ModalDamping:
+        """The damping law on ``rail`` (the Rayleigh fit needs its first frequencies)."""
+        if self.model == "rayleigh":
+            return rail.rayleigh_damping(self.ratio_first_lateral, self.ratio_first_vertical)
+        return ModalDamping(self.ratio, self.ratios, field)
 
 
 @dataclass(frozen=True)
@@ -229,14 +246,7 @@ def _rail(table: Table) -> RailDesign:
     gravity = table.nonnegative("gravity", "m/s^2")
     elements = require_int_range(table.field("elements"), table.take("elements"), 1,
                                  MAX_ELEMENTS)
-    damping_table = table.table("damping")
-    ratios = []
-    for key in ("ratio_first_lateral", "ratio_first_vertical"):
-        value = damping_table.number(key)
-        if not 0.0 <= value < 1.0:
-            raise InputError(damping_table.field(key), value, "in [0, 1)")
-        ratios.append(value)
-    damping_table.finish()
+    damping = _rail_damping(table.table("damping"))
     table.finish()
     try:
         section = RailSection(
@@ -254,7 +264,38 @@ def _rail(table: Table) -> RailDesign:
     except InputError as error:
         key, allowed = _SECTION_KEYS[error.field.removeprefix("section.")]
         raise InputError(table.field(key), table.data[key], allowed or error.allowed) from None
-    return RailDesign(length, elements, section, RailDamping(*ratios), gravity)
+    return RailDesign(length, elements, section, damping, gravity)
+
+
+def _rail_damping(table: Table) -> RailDamping:
+    """``[rail.damping]``: model = "modal" (ratio, or ratios per mode) or "rayleigh"
+    (ratio_first_lateral, ratio_first_vertical); every ratio in [0, 1)."""
+    model = table.choice("model", RAIL_DAMPING_MODELS)
+
+    def ratio(key: str, value: object) -> float:
+        number = require_finite(table.field(key), value)
+        if not 0.0 <= number < 1.0:
+            raise InputError(table.field(key), value, "in [0, 1)")
+        return number
+
+    if model == "rayleigh":
+        lateral, vertical = (ratio(key, table.take(key))
+                             for key in ("ratio_first_lateral", "ratio_first_vertical"))
+        table.finish()
+        return RailDamping(model, ratio_first_lateral=lateral, ratio_first_vertical=vertical)
+    if ("ratio" in table.data) == ("ratios" in table.data):
+        raise InputError(table.field("ratio"), table.data.get("ratio", "<missing>"),
+                         "given, or else ratios = [...] one per mode (exactly one of the two)")
+    if "ratio" in table.data:
+        value = ratio("ratio", table.take("ratio"))
+        table.finish()
+        return RailDamping(model, ratio=value)
+    values = table.take("ratios")
+    if not isinstance(values, list) or not values:
+        raise InputError(table.field("ratios"), values, "a non-empty list of ratios in [0, 1)")
+    per_mode = tuple(ratio(f"ratios[{k}]", v) for k, v in enumerate(values))
+    table.finish()
+    return RailDamping(model, ratios=per_mode)
 
 
 def _name(table: Table, key: str, taken: set[str], what: str) -> str:

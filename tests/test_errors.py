@@ -124,8 +124,11 @@ def design_with(tmp_path: Path, old: str, new: str) -> Path:
      "stiffness_N_per_mm = -5.0 #", "deck.stiffness_N_per_mm", "> 0 N/mm"),
     ('rail_basis = "reduced"', 'rail_basis = "tiny"', "model.rail_basis", "one of"),
     ("low_modes = 16", "low_modes = 1000", "model.low_modes", "from 0 to"),
-    ("ratio_first_lateral = 0.02", "ratio_first_lateral = 1.5",
-     "rail.damping.ratio_first_lateral", "[0, 1)"),
+    ("ratio = 0.02", "ratio = 1.5", "rail.damping.ratio", "[0, 1)"),
+    ('model = "modal"', 'model = "viscous"', "rail.damping.model", "one of"),
+    ("ratio = 0.02", "ratios = [0.02, 0.03]\nratio = 0.02", "rail.damping.ratio",
+     "exactly one of the two"),
+    ("ratio = 0.02", "ratios = [0.02, -0.1]", "rail.damping.ratios[1]", "[0, 1)"),
     ("gravity = 9.81", "gravity = 9.81\nsleepers = 11", "rail.sleepers", "known key"),
     ("name = \"REPOINT stub switch\"", "", "name", "required"),
 ])

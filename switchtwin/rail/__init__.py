@@ -9,11 +9,13 @@ from switchtwin.rail.clamped import (
     RailTransient,
     RayleighDamping,
 )
+from switchtwin.rail.damping import ModalDamping
 from switchtwin.rail.section import RailSection
 
 __all__ = [
     "MAX_ELEMENTS",
     "ClampedRail",
+    "ModalDamping",
     "PointForce",
     "RailDeflection",
     "RailModes",

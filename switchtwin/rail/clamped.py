@@ -5,7 +5,7 @@ DOFs: node ``k`` (1..N) owns entries ``6 (k - 1) .. 6 (k - 1) + 5`` in the
 order (u, v, w, alpha, beta, gamma) of :mod:`switchtwin.rail.element`.
 
 The equation of motion is ``M u'' + D u' + K u = F`` with Rayleigh damping
-``D = phi1 M + phi2 K``.
+``D = phi1 M + phi2 K`` or constant modal damping (:mod:`switchtwin.rail.damping`).
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ from switchtwin.errors import (
     require_nonnegative,
     require_positive,
 )
+from switchtwin.rail.damping import ModalDamping, modal_damping_matrix
 from switchtwin.rail.element import (
     DOF_NAMES,
     DOFS_PER_NODE,
@@ -317,8 +318,15 @@ class ClampedRail:
         """Global consistent mass M (6N x 6N, sparse) [kg, kg m, kg m^2]."""
         return self._assemble(self._element_matrices[1])
 
-    def damping_matrix(self, damping: RayleighDamping) -> sp.csc_matrix:
-        """Rayleigh damping D = phi1 M + phi2 K."""
+    def damping_matrix(self, damping: RayleighDamping | ModalDamping) -> sp.csc_matrix:
+        """Rayleigh damping D = phi1 M + phi2 K, or constant modal damping
+        D = M Phi diag(2 zeta omega) Phi^T M over all 6 N modes (dense eigenproblem)."""
+        if isinstance(damping, ModalDamping):
+            mass = self.mass_matrix.toarray()
+            eigenvalues, shapes = la.eigh(self.stiffness_matrix.toarray(), mass)
+            omega = np.sqrt(np.abs(eigenvalues))
+            return sp.csc_matrix(modal_damping_matrix(mass, shapes, omega,
+                                                      damping.ratio_at(omega)))
         return (damping.mass_coefficient * self.mass_matrix
                 + damping.stiffness_coefficient * self.stiffness_matrix).tocsc()
 
@@ -406,7 +414,7 @@ class ClampedRail:
     def transient(self, duration: float, time_step: float,
                   forces: Sequence[PointForce] = (), self_weight: bool = False,
                   load_history: Callable[[float], NDArray] | None = None,
-                  damping: RayleighDamping | None = None,
+                  damping: RayleighDamping | ModalDamping | None = None,
                   initial: RailDeflection | None = None,
                   record_every: int = 1) -> RailTransient:
         """Transient response of the rail alone (Newmark average acceleration).

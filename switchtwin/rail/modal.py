@@ -7,9 +7,10 @@ rail becomes
 
     q'' + 2 zeta_k omega_k q' + omega_k^2 q = Phi_p^T f_p + Phi^T F_gravity,
 
-with port displacements ``y_p = Phi_p q`` at the bearer nodes.  Rayleigh
-damping is diagonal in these coordinates: zeta_k = phi1 / (2 omega_k) +
-phi2 omega_k / 2.
+with port displacements ``y_p = Phi_p q`` at the bearer nodes.  Both damping
+laws of :mod:`switchtwin.rail.damping` are diagonal in these coordinates:
+Rayleigh gives zeta_k = phi1 / (2 omega_k) + phi2 omega_k / 2, constant modal
+damping the ratio asked for (one for all modes, or one per mode of the basis).
 
 Two bases:
 
@@ -32,6 +33,7 @@ from numpy.typing import NDArray
 
 from switchtwin.errors import InputError, require_int_range
 from switchtwin.rail.clamped import ClampedRail, RayleighDamping
+from switchtwin.rail.damping import ModalDamping
 from switchtwin.rail.element import DOFS_PER_NODE
 
 #: Offsets of the bending DOFs within a node: v, w, beta, gamma.
@@ -90,15 +92,15 @@ class ModalRail:
 
     @classmethod
     def full(cls, rail: ClampedRail, port_nodes: list[int],
-             damping: RayleighDamping) -> ModalRail:
+             damping: RayleighDamping | ModalDamping) -> ModalRail:
         """All bending modes of the FE rail."""
         stiffness, mass, dofs = _bending_matrices(rail)
         eigenvalues, vectors = la.eigh(stiffness, mass)
         return cls._build(rail, port_nodes, damping, eigenvalues, vectors, dofs)
 
     @classmethod
-    def reduced(cls, rail: ClampedRail, port_nodes: list[int], damping: RayleighDamping,
-                low_modes: int) -> ModalRail:
+    def reduced(cls, rail: ClampedRail, port_nodes: list[int],
+                damping: RayleighDamping | ModalDamping, low_modes: int) -> ModalRail:
         """Ritz basis: static shapes for port loads and self-weight, plus ``low_modes``
         lowest bending modes (lateral and vertical together)."""
         low_modes = require_int_range("model.low_modes", low_modes, 0, 4 * rail.n_elements)
@@ -124,7 +126,7 @@ class ModalRail:
         return cls._build(rail, port_nodes, damping, eigenvalues, ritz @ reduced_vectors, dofs)
 
     @classmethod
-    def _build(cls, rail: ClampedRail, port_nodes: list[int], damping: RayleighDamping,
+    def _build(cls, rail: ClampedRail, port_nodes: list[int], damping: RayleighDamping | ModalDamping,
                eigenvalues: NDArray, vectors: NDArray, dofs: NDArray) -> ModalRail:
         nodes = np.array(port_nodes, dtype=int)
         if nodes.size == 0 or nodes.min() < 1 or nodes.max() > rail.n_elements:
@@ -136,7 +138,7 @@ class ModalRail:
         node_lateral = np.vstack([np.zeros((1, omega.size)), per_node[:, LATERAL, :]])
         node_vertical = np.vstack([np.zeros((1, omega.size)), per_node[:, VERTICAL, :]])
         gravity = full_vectors.T @ rail.self_weight_vector()
-        return cls(omega=omega, damping_ratio=np.asarray(damping.ratio_at(omega)),
+        return cls(omega=omega, damping_ratio=np.asarray(damping.ratio_at(omega), dtype=float),
                    port_nodes=nodes, lateral_shapes=node_lateral[nodes],
                    vertical_shapes=node_vertical[nodes], gravity_load=gravity,
                    node_lateral=node_lateral, node_vertical=node_vertical,
