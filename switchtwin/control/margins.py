@@ -12,6 +12,24 @@
    added to the same motor-speed reference (u = y + d); L(jw) = -Y(jw)/U(jw) from
    the fundamental Fourier components of y and u over whole periods after the
    transient.  Margins follow by interpolating L near the crossovers.
+
+Every live loop at once (:func:`linearise_loops`).  The same linearisation with the
+drives that have no power at the operating point left unpowered (an open circuit is
+not a loop): with A the closed-loop Jacobian, B_j the plant's response to drive j's
+motor-speed reference and C_j its position-loop output, cutting every live loop gives
+the plant P(s) = C (sI - A + B C)^-1 B and the loop matrix L(s) = -P(s).  From it:
+
+- single-loop margins of each live loop with the others closed,
+  L_j = L_jj - L_jR (I + L_RR)^-1 L_Rj (R: the other live loops);
+- the balanced (skew 0) disk margin of all live loops together: alpha = 1 / max_w
+  mu(S(jw) - I/2), S = (I + L)^-1, mu the structured singular value for one independent
+  complex gain perturbation per loop (its D-scaled upper bound,
+  inf_D sigma_max(D M D^-1), exact for up to three loops and a guaranteed, conservative
+  margin beyond).  The perturbations it covers are gains f_j in the disk with real
+  interval [(1 - alpha/2) / (1 + alpha/2), (1 + alpha/2) / (1 - alpha/2)] in every loop
+  at once: a disk-based gain margin 20 log10((1 + alpha/2) / (1 - alpha/2)) [dB] and
+  phase margin 2 arctan(alpha/2) [deg] (python-control's ``disk_margins``, whose MIMO
+  form needs slycot; for one loop the two agree).
 """
 
 from __future__ import annotations
@@ -20,13 +38,15 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
+import scipy.linalg as la
+import scipy.optimize as opt
 from numpy.typing import NDArray
 
 from switchtwin.control.cascade import CascadedPI
 from switchtwin.control.command import SigmoidCommand
 from switchtwin.design import Design
 from switchtwin.solve import integrate
-from switchtwin.system import SwitchSystem
+from switchtwin.system import DriveMode, SwitchSystem
 
 
 @dataclass(frozen=True)
@@ -51,7 +71,7 @@ class LoopModel:
 
 
 def _holding_controller(design: Design, controller: str | None, angle: float,
-                        drive_index: int, injection: object = 0.0,
+                        drive_index: int | None, injection: object = 0.0,
                         additive: bool = False) -> CascadedPI:
     chosen = design.controller(controller)
     return CascadedPI(chosen.gains, SigmoidCommand((), chosen.command_duration, angle),
@@ -161,3 +181,165 @@ def margins_from_response(frequencies: NDArray, response: NDArray) -> Margins:
             phase_crossover = float(np.exp(w[k] + f * (w[k + 1] - w[k])))
             gain_margin = -float(gain[k] + f * (gain[k + 1] - gain[k]))
     return Margins(gain_margin, phase_crossover, phase_margin, gain_crossover)
+
+
+# -- every live loop at once ---------------------------------------------------------------
+@dataclass(frozen=True)
+class DiskMargins:
+    """Balanced disk margin ``alpha`` [-] of a set of loops, its disk-based gain margin
+    [dB] and phase margin [deg], and the frequency of the worst point [rad/s]."""
+
+    alpha: float
+    gain_margin_db: float
+    phase_margin_deg: float
+    frequency: float
+
+    @classmethod
+    def from_alpha(cls, alpha: float, frequency: float) -> DiskMargins:
+        """Gain and phase margins of the balanced disk of size ``alpha`` (module doc)."""
+        half = 0.5 * alpha
+        gain = float("inf") if half >= 1.0 else float(20 * np.log10((1 + half) / (1 - half)))
+        return cls(float(alpha), gain, float(np.rad2deg(2 * np.arctan(half))),
+                   float(frequency))
+
+
+def structured_norm(matrix: NDArray) -> float:
+    """Upper bound of mu(M) for diagonal complex perturbations: inf over positive diagonal
+    D of sigma_max(D M D^-1) (D's first entry fixed at 1; Nelder-Mead on log d, started
+    from the Perron scaling of |M|)."""
+    m = np.asarray(matrix, dtype=complex)
+    n = m.shape[0]
+    if n == 1:
+        return float(abs(m[0, 0]))
+    magnitude = np.abs(m) + 1e-300
+    right = np.abs(la.eig(magnitude)[1][:, 0]) + 1e-300
+    left = np.abs(la.eig(magnitude.T)[1][:, 0]) + 1e-300
+    perron = 0.5 * (np.log(left) - np.log(right))          # d_i^2 = u_i / v_i
+
+    def scaled(log_d: NDArray) -> float:
+        d = np.exp(np.concatenate([[0.0], log_d]))
+        return float(la.svdvals(d[:, None] * m / d[None, :])[0])
+
+    first = min((np.zeros(n - 1), perron[1:] - perron[0]), key=scaled)
+    best = scaled(first)
+    found = opt.minimize(scaled, first, method="Nelder-Mead",
+                         options={"xatol": 1e-6, "fatol": 1e-10 * max(best, 1e-300),
+                                  "maxiter": 400 * n})
+    return float(min(best, found.fun))
+
+
+def disk_margins(response: NDArray, frequencies: NDArray) -> DiskMargins:
+    """Balanced disk margin of the loop matrix L(jw) given on ``frequencies`` [rad/s],
+    ``response`` of shape (n_frequencies, m, m) (module docstring).  The structured norm
+    is bounded above by sigma_max, so frequencies are visited by decreasing sigma_max and
+    the search stops once sigma_max is below the worst mu found."""
+    response = np.asarray(response, dtype=complex)
+    if response.ndim == 1:
+        response = response[:, None, None]
+    size = response.shape[1]
+    identity = np.eye(size)
+    balanced = np.linalg.inv(identity[None] + response) - 0.5 * identity[None]
+    if size == 1:
+        values = np.abs(balanced[:, 0, 0])
+        worst = int(np.argmax(values))
+        return DiskMargins.from_alpha(1.0 / values[worst], frequencies[worst])
+    bounds = np.array([la.svdvals(b)[0] for b in balanced])
+    worst_mu, worst_at = 0.0, float("nan")
+    for k in np.argsort(bounds)[::-1]:
+        if bounds[k] <= worst_mu:
+            break
+        mu = structured_norm(balanced[k])
+        if mu > worst_mu:
+            worst_mu, worst_at = mu, float(frequencies[k])
+    return DiskMargins.from_alpha(1.0 / worst_mu, worst_at)
+
+
+def frequency_response(system: control.StateSpace, frequencies: NDArray) -> NDArray:
+    """G(jw) of a state space at ``frequencies`` [rad/s]: (n_frequencies, outputs,
+    inputs), by one dense complex solve per frequency."""
+    a, b, c, d = (np.asarray(m, dtype=float) for m in (system.A, system.B, system.C,
+                                                        system.D))
+    identity = np.eye(a.shape[0])
+    return np.array([c @ np.linalg.solve(1j * w * identity - a, b) + d for w in frequencies])
+
+
+def single_loop(response: NDArray, index: int) -> NDArray:
+    """L_j(jw) of loop ``index`` with the others closed, from the loop matrix
+    (n_frequencies, m, m): L_jj - L_jR (I + L_RR)^-1 L_Rj."""
+    rest = [k for k in range(response.shape[1]) if k != index]
+    own = response[:, index, index]
+    if not rest:
+        return own
+    closed = np.linalg.solve(np.eye(len(rest))[None] + response[:, rest][:, :, rest],
+                             response[:, rest, index][:, :, None])[:, :, 0]
+    return own - np.einsum("fk,fk->f", response[:, index, rest], closed)
+
+
+def margins_of_response(response: NDArray, frequencies: NDArray) -> Margins:
+    """Gain and phase margins of a SISO L(jw) sampled on ``frequencies`` (python-control's
+    FRD margins)."""
+    gm, pm, _, wpc, wgc, _ = control.stability_margins(control.frd(response, frequencies))
+    return Margins(float(20 * np.log10(gm)) if np.isfinite(gm) else float("inf"), float(wpc),
+                   float(pm), float(wgc))
+
+
+@dataclass(frozen=True)
+class LoopSet:
+    """Every live position loop of a switch cut at the operating point (module doc).
+
+    ``plant``: P(s) from the live drives' motor-speed references [rad/s] to their
+    position-loop outputs [rad/s], all live loops cut (L = -P); ``single``: each live
+    loop's margins with the others closed; ``disk``: the disk margin of all of them."""
+
+    drives: tuple[str, ...]
+    dead: tuple[str, ...]
+    angle: float
+    plant: control.StateSpace
+    single: dict[str, Margins]
+    disk: DiskMargins
+
+
+def operating_mode(system: SwitchSystem, dead: tuple[str, ...]) -> DriveMode:
+    """All drives powered but ``dead`` (open circuit; braked if the design has a brake)."""
+    mode = system.initial_mode()
+    index = [system.design.drive_names.index(d) for d in dead]
+    powered, engaged = mode.powered.copy(), mode.brake_engaged.copy()
+    powered[index] = False
+    engaged[index] = system.design.brake
+    return DriveMode(powered, engaged, mode.jammed, mode.frozen_angle)
+
+
+def linearise_loops(design: Design, live: tuple[str, ...], dead: tuple[str, ...] = (),
+                    angle_deg: float = 90.0, controller: str | None = None,
+                    frequencies: NDArray = MARGIN_GRID) -> LoopSet:
+    """Cut every ``live`` drive's position loop at once around the cams held at
+    ``angle_deg``, the ``dead`` drives unpowered (module docstring)."""
+    angle = np.deg2rad(angle_deg)
+    names = design.drive_names
+    probe = SwitchSystem(design, _holding_controller(design, controller, angle, None))
+    mode = operating_mode(probe, dead)
+    x0 = probe.equilibrium(angle, mode=mode)
+    closed = probe.jacobian(0.0, x0, mode)
+    step = 1e-4
+    scale = probe.absolute_tolerance(1e3)
+    basis = np.eye(x0.size)
+    outputs = np.array([(probe.position_outputs(0.0, x0 + scale[k] * basis[k], mode)
+                         - probe.position_outputs(0.0, x0 - scale[k] * basis[k], mode))
+                        / (2 * scale[k]) for k in range(x0.size)]).T
+    columns, rows = [], []
+    for drive in live:
+        index = names.index(drive)
+        plus = probe.with_controller(_holding_controller(design, controller, angle, index,
+                                                         step))
+        minus = probe.with_controller(_holding_controller(design, controller, angle, index,
+                                                          -step))
+        columns.append((plus.rhs(0.0, x0, mode) - minus.rhs(0.0, x0, mode)) / (2 * step))
+        rows.append(outputs[index])
+    input_b, output_c = np.array(columns).T, np.array(rows)
+    plant = control.ss(closed - input_b @ output_c, input_b, output_c,
+                       np.zeros((len(live), len(live))))
+    response = -frequency_response(plant, frequencies)
+    single = {drive: margins_of_response(single_loop(response, k), frequencies)
+              for k, drive in enumerate(live)}
+    return LoopSet(tuple(live), tuple(dead), angle, plant, single,
+                   disk_margins(response, frequencies))
