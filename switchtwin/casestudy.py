@@ -14,15 +14,24 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from switchtwin.control.command import SigmoidCommand
 from switchtwin.control.margins import (
+    LoopSet,
     Margins,
     linearise_loop,
+    linearise_loops,
     loop_response,
     margins_from_response,
     sweep_response,
 )
 from switchtwin.design import Design
-from switchtwin.metrics import Requirement, ThrowMetrics, check_requirements, throw_metrics
+from switchtwin.metrics import (
+    Requirement,
+    ThrowMetrics,
+    check_requirements,
+    moves_of,
+    throw_metrics,
+)
 from switchtwin.rail import PointForce
 from switchtwin.reference import paper_tables
 from switchtwin.scenarios import (
@@ -48,6 +57,7 @@ class ScenarioReport:
     comparisons: list[tuple[str, float, float | None, str]]   # (quantity, ours, paper, note)
     throw_completed: bool
     outcome: str
+    loops: LoopSet | None = None
 
     @property
     def passed(self) -> bool:
@@ -263,15 +273,33 @@ def paper_topology(design: Design) -> bool:
             and len(design.rails) == 2 and len(design.drives) == 6)
 
 
-def report_scenario(run: ScenarioRun, margins: Margins | None = None) -> ScenarioReport:
-    """Metrics, requirements and paper comparison of one run."""
-    scenario, design = run.scenario, run.design
-    command_time, target = scenario.commands[0]
+def live_drives(design: Design, scenario: Scenario, until: float) -> list[str]:
+    """The drives with power from the start up to ``until`` [s]: on a powered bearer and
+    not cut at or before then."""
     failing = _dead(design, scenario.faults)
-    powered = [d.name for d in design.drives
-               if d.bearer in scenario.powered(design) and d.name not in failing]
-    metrics = throw_metrics(run.result, command_time, scenario.forward_end, 0.0, target,
-                            powered)
+    return [d.name for d in design.drives
+            if d.bearer in scenario.powered(design) and failing.get(d.name, np.inf) > until]
+
+
+def scenario_loops(design: Design, scenario: Scenario, controller: str | None = None,
+                   angle_deg: float = 90.0) -> LoopSet:
+    """The scenario's live loops at its operating point, the cams at ``angle_deg``
+    (mid-throw): the drives that still have power at the end of the forward move are
+    loops; the others are unpowered (open circuit, braked if the design has a brake)."""
+    live = tuple(live_drives(design, scenario, scenario.forward_end))
+    dead = tuple(d for d in design.drive_names if d not in live)
+    return linearise_loops(design, live, dead, angle_deg, controller)
+
+
+def report_scenario(run: ScenarioRun, loops: LoopSet | None = None) -> ScenarioReport:
+    """Metrics, requirements and paper comparison of one run; ``loops``: the scenario's
+    live loops (:func:`scenario_loops`), whose margins are then judged too."""
+    scenario, design = run.scenario, run.design
+    moves = moves_of(scenario.commands, scenario.duration)
+    live = [live_drives(design, scenario, move.window_end) for move in moves]
+    shaping = design.controller(run.controller).command_duration
+    command = SigmoidCommand(scenario.commands, shaping)(run.result.time)
+    metrics = throw_metrics(run.result, moves, live, command)
     tables = paper_tables()
     if not paper_topology(design):        # the paper's figures are for its three bearers
         scenario = replace(scenario, paper=PaperFigures())
@@ -287,13 +315,12 @@ def report_scenario(run: ScenarioRun, margins: Margins | None = None) -> Scenari
                      throw=openings["bearer1_throw"])
     requirements = check_requirements(
         metrics, tables["requirements"], {b.name: b.required_clearance for b in design.bearers},
-        {b.name: 2 * b.cam_radius for b in design.bearers},
-        None if margins is None else (margins.gain_margin_db, margins.phase_margin_deg), paper)
-    duration = design.controller(run.controller).command_duration
+        {b.name: 2 * b.cam_radius for b in design.bearers}, loops, paper)
     completed, outcome = _outcome(run, metrics)
     outcome += _failed_note(run)
     return ScenarioReport(run, metrics, requirements,
-                          _comparisons(scenario, metrics, duration, run), completed, outcome)
+                          _comparisons(scenario, metrics, shaping, run), completed, outcome,
+                          loops)
 
 
 def margin_report(design: Design, sweep: bool = True, drive: str | None = None,
@@ -344,14 +371,24 @@ def run_case_study(design: Design, scenarios: list[Scenario], settings: SolverSe
                    brake_variant: bool = True) -> CaseStudy:
     """Run the scenarios and everything the report needs (see the module docstring)."""
     margins = margin_report(design, sweep=sweep)
+    found: dict[tuple, LoopSet] = {}
+
+    def loops_of(run: ScenarioRun) -> LoopSet:
+        # scenarios with the same live drives, brake and controller share one linearisation
+        key = (run.design.brake, run.controller,
+               tuple(live_drives(run.design, run.scenario, run.scenario.forward_end)))
+        if key not in found:
+            found[key] = scenario_loops(run.design, run.scenario, run.controller)
+        return found[key]
+
     reports = []
     for scenario in scenarios:
         run = run_scenario(design, scenario, settings)
-        reports.append(report_scenario(run, margins.linear))
+        reports.append(report_scenario(run, loops_of(run)))
     brake = None
     failing = [s for s in scenarios if s.faults]
     if brake_variant and failing and not design.brake:
         run = run_scenario(design, replace(failing[0], brake=True), settings)
-        brake = report_scenario(run, margins.linear)
+        brake = report_scenario(run, loops_of(run))
     rows = controller_rows(design, settings) if controllers else []
     return CaseStudy(design, reports, margins, rows, brake)

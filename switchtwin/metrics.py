@@ -15,12 +15,26 @@ Definitions (each computed where it is defined below):
   clearance;
 - throw: each bearer's lateral displacement (on the first rail it is on) at the
   end of the first move's window, against 2 r of its cam; B1 must be within 1 mm of
-  it.
+  it;
+- tracking error: max |theta - theta_command| of each live drive's cam angle during a
+  move's window, theta_command the shaped command the controller follows.  Limit: the
+  settling band (2 % of the step, 3.6 deg for 180 deg), so that a drive that passes
+  follows its command closer than the band it must settle in, and the rise and
+  settling times are then those of the command itself; at B1's 66.6 mm crank 3.6 deg
+  is at most 4.2 mm of pin travel, inside the 10 mm half width of the slot.
+
+Every move of a run is judged (the forward throw and the return): its rise, settling,
+overshoot, tracking error, the lift at each bearer with a required clearance, and B1's
+lateral position at the end of the move.  Each requirement says what decides it: the
+chosen command (rise and settling of a shaped command, which a drive that tracks it
+reproduces: the table shows the command's own figures beside ours) or the physics
+(tracking error, overshoot, peak current, lifts, throws, stability margins).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,6 +45,18 @@ from switchtwin.results import Result
 SETTLING_BAND = 0.02
 #: Tolerance on B1's final throw [m].
 THROW_TOLERANCE = 1e-3
+#: Tracking-error limit, as a fraction of the step (the settling band: module docstring).
+TRACKING_FRACTION = SETTLING_BAND
+#: Disk-based gain margin required of all live loops together [dB]: the paper's 6 dB
+#: single-loop gain requirement, asked of simultaneous gain and phase changes in every
+#: live loop.  The same balanced disk (alpha = 2 (g - 1) / (g + 1), g = 10^(6/20))
+#: guarantees 2 arctan(alpha / 2) = 36.8 deg of phase in every loop at once.
+DISK_GAIN_MARGIN_DB_MIN = 6.0
+_DISK_HALF = (10 ** (DISK_GAIN_MARGIN_DB_MIN / 20) - 1) / (10 ** (DISK_GAIN_MARGIN_DB_MIN / 20) + 1)
+#: Disk-based phase margin of the same disk [deg].
+DISK_PHASE_MARGIN_DEG_MIN = float(np.rad2deg(2 * np.arctan(_DISK_HALF)))
+#: What decides a requirement's figure.
+COMMAND, PHYSICS = "command", "physics"
 
 
 @dataclass(frozen=True)
@@ -78,43 +104,112 @@ def step_metrics(time: NDArray, angle: NDArray, command_time: float, start: floa
 
 
 @dataclass(frozen=True)
-class ThrowMetrics:
-    """What a run did: per drive, per bearer (SI)."""
+class Move:
+    """One commanded move of the cams: ``start`` -> ``target`` [rad] at ``command_time``
+    [s], judged on [command_time, window_end] [s]; ``name`` ("forward", "return")."""
 
-    step: dict[str, StepMetrics]          # per powered drive, first move
+    name: str
+    command_time: float
+    window_end: float
+    start: float
+    target: float
+
+
+def moves_of(commands: tuple[tuple[float, float], ...], duration: float,
+             initial: float = 0.0) -> list[Move]:
+    """The moves of a scenario's command steps (time [s], angle [rad]): each judged until
+    the next step or the end of the run [s]; the first is "forward", one back to the
+    starting angle "return", any other "move k"."""
+    moves, previous = [], initial
+    for k, (moment, angle) in enumerate(commands):
+        end = commands[k + 1][0] if k + 1 < len(commands) else duration
+        name = ("forward" if k == 0 else "return" if np.isclose(angle, initial)
+                else f"move {k + 1}")
+        moves.append(Move(name, float(moment), float(end), float(previous), float(angle)))
+        previous = angle
+    return moves
+
+
+@dataclass(frozen=True)
+class MoveMetrics:
+    """What one move did (SI: s, %, rad, m).
+
+    ``step`` and ``tracking_error`` per live drive; ``lift`` (max during the window) and
+    ``position`` (lateral at its end) per bearer; ``command``: the shaped command's own
+    step figures (what rise and settling are when a drive tracks it exactly)."""
+
+    move: Move
+    step: dict[str, StepMetrics]
+    tracking_error: dict[str, float]
+    lift: dict[str, float]
+    position: dict[str, float]
+    command: StepMetrics
+
+
+@dataclass(frozen=True)
+class ThrowMetrics:
+    """What a run did: per drive, per bearer (SI).  ``step``, ``lift`` and ``throw`` are
+    the first move's (``moves[0]``); ``moves`` holds every move."""
+
+    step: dict[str, StepMetrics]          # per live drive, first move
     peak_current: dict[str, float]        # per drive [A]
     lift: dict[str, float]                # per bearer [m]
     throw: dict[str, float]               # per bearer [m], end of the first move
     final_position: dict[str, float]      # per bearer [m], end of the run
+    moves: tuple[MoveMetrics, ...] = ()
 
 
-def throw_metrics(result: Result, command_time: float, window_end: float,
-                  start: float, target: float, powered: list[str]) -> ThrowMetrics:
-    """The metrics of the first move of a run (see the module docstring)."""
+def _bearer_signals(result: Result, bearer: str) -> tuple[NDArray, NDArray]:
+    """(lowest vertical of the rails the bearer is on, lateral on its first rail) [m]."""
+    rails = result._label_list("rail")
+    on = [np.asarray(result.signal("vertical", bearer=bearer, rail=rail)) for rail in rails]
+    vertical = np.min([values for values in on if not np.isnan(values[0])], axis=0)
+    lateral = next(values for values in (result.signal("lateral", bearer=bearer, rail=rail)
+                                         for rail in rails) if not np.isnan(values[0]))
+    return vertical, np.asarray(lateral)
+
+
+def move_metrics(result: Result, move: Move, live: list[str], command: NDArray
+                 ) -> MoveMetrics:
+    """The metrics of one move (module docstring); ``command`` [rad] is the shaped
+    command on ``result.time``."""
     time = result.time
-    steps = {drive: step_metrics(time, result.signal("cam_angle", drive=drive), command_time,
-                                 start, target, window_end) for drive in powered}
+    window = (time >= move.command_time) & (time <= move.window_end)
+    end = int(np.nonzero(window)[0][-1])
+    args = (move.command_time, move.start, move.target, move.window_end)
+    steps, tracking = {}, {}
+    for drive in live:
+        angle = result.signal("cam_angle", drive=drive)
+        steps[drive] = step_metrics(time, angle, *args)
+        tracking[drive] = float(np.abs(angle - command)[window].max())
+    lift, position = {}, {}
+    for bearer in result.bearers:
+        vertical, lateral = _bearer_signals(result, bearer)
+        lift[bearer] = float(vertical[window].max())
+        position[bearer] = float(lateral[end])
+    return MoveMetrics(move, steps, tracking, lift, position,
+                       step_metrics(time, command, *args))
+
+
+def throw_metrics(result: Result, moves: list[Move], live: list[list[str]],
+                  command: NDArray) -> ThrowMetrics:
+    """The metrics of every move of a run (``live[k]``: the drives live through move k;
+    ``command`` [rad] the shaped command on ``result.time``)."""
+    per_move = tuple(move_metrics(result, move, drives, command)
+                     for move, drives in zip(moves, live, strict=True))
     peaks = {drive: float(np.abs(result.signal("current", drive=drive)).max())
              for drive in result.drives}
-    window = (time >= command_time) & (time <= window_end)
-    end = int(np.nonzero(window)[0][-1])
-    lift, throw, final = {}, {}, {}
-    rails = result._label_list("rail")
-    for bearer in result.bearers:
-        on = [np.asarray(result.signal("vertical", bearer=bearer, rail=rail)) for rail in rails]
-        on = [values for values in on if not np.isnan(values[0])]
-        vertical = np.min(on, axis=0)
-        lift[bearer] = float(vertical[window].max())
-        lateral = next(values for values in (result.signal("lateral", bearer=bearer, rail=rail)
-                                             for rail in rails) if not np.isnan(values[0]))
-        throw[bearer] = float(lateral[end])
-        final[bearer] = float(lateral[-1])
-    return ThrowMetrics(steps, peaks, lift, throw, final)
+    final = {bearer: float(_bearer_signals(result, bearer)[1][-1]) for bearer in result.bearers}
+    first = per_move[0]
+    return ThrowMetrics(first.step, peaks, first.lift, first.position, final, per_move)
 
 
 @dataclass(frozen=True)
 class Requirement:
-    """One requirement checked: name, limit text, our value, pass, the paper's value."""
+    """One requirement checked: name, limit text, our value, pass, the paper's value;
+    ``move`` it judges ("" for the run or the loops), ``decided_by`` ("command": set by
+    the chosen command; "physics": by the model), the command's own figure where it has
+    one, and ``where`` (the drive or loops the value is of)."""
 
     name: str
     limit: str
@@ -122,57 +217,115 @@ class Requirement:
     unit: str
     passed: bool
     paper: float | None
+    move: str = ""
+    decided_by: str = PHYSICS
+    command: float | None = None
+    where: str = ""
+
+
+def _margin_rows(loops: Any, requirements: dict[str, float],
+                 paper: dict[str, float | None]) -> list[Requirement]:
+    """Worst single-loop margins of the live loops, and their disk margin together."""
+    rows: list[Requirement] = []
+    if not loops.single:
+        return rows
+    phase_drive = min(loops.single, key=lambda d: loops.single[d].phase_margin_deg)
+    gain_drive = min(loops.single, key=lambda d: loops.single[d].gain_margin_db)
+    phase = loops.single[phase_drive].phase_margin_deg
+    gain = loops.single[gain_drive].gain_margin_db
+    count = f"{len(loops.single)} live loop{'s' if len(loops.single) > 1 else ''}"
+    rows.append(Requirement("phase margin", f"> {requirements['phase_margin_deg_min']:g} deg",
+                            phase, "deg", phase > requirements["phase_margin_deg_min"],
+                            paper.get("phase_margin"),
+                            where=f"{phase_drive}, worst of {count}, each alone"))
+    rows.append(Requirement("gain margin", f"> {requirements['gain_margin_db_min']:g} dB",
+                            gain, "dB", gain > requirements["gain_margin_db_min"],
+                            paper.get("gain_margin"),
+                            where=f"{gain_drive}, worst of {count}, each alone"))
+    disk = loops.disk
+    rows.append(Requirement("disk gain margin", f"> {DISK_GAIN_MARGIN_DB_MIN:g} dB",
+                            disk.gain_margin_db, "dB",
+                            disk.gain_margin_db > DISK_GAIN_MARGIN_DB_MIN, None,
+                            where=f"all {count} at once"))
+    rows.append(Requirement("disk phase margin", f"> {DISK_PHASE_MARGIN_DEG_MIN:.1f} deg",
+                            disk.phase_margin_deg, "deg",
+                            disk.phase_margin_deg > DISK_PHASE_MARGIN_DEG_MIN, None,
+                            where=f"all {count} at once"))
+    return rows
+
+
+def _move_rows(move: MoveMetrics, requirements: dict[str, float],
+               required_clearance: dict[str, float], cam_throw: dict[str, float],
+               paper: dict[str, float | None]) -> list[Requirement]:
+    """Rise, settling, overshoot and tracking of the worst live drive, the lifts and B1's
+    position at the end of one move."""
+    forward = move.move.name == "forward"
+    prefix = "" if forward else f"{move.move.name}: "
+    given = paper if forward else {}
+    name = move.move.name
+    rows: list[Requirement] = []
+    steps = move.step
+    if steps:
+        rise_drive = max(steps, key=lambda d: steps[d].rise_time)
+        settle_drive = max(steps, key=lambda d: steps[d].settling_time)
+        over_drive = max(steps, key=lambda d: steps[d].overshoot_percent)
+        track_drive = max(move.tracking_error, key=move.tracking_error.__getitem__)
+        rise, settling = steps[rise_drive].rise_time, steps[settle_drive].settling_time
+        overshoot = steps[over_drive].overshoot_percent
+        tracking = np.rad2deg(move.tracking_error[track_drive])
+        band = np.rad2deg(TRACKING_FRACTION * abs(move.move.target - move.move.start))
+        rows += [
+            Requirement(f"{prefix}rise time (10-90 %)", f"< {requirements['rise_time_s_max']:g} s",
+                        rise, "s", rise < requirements["rise_time_s_max"],
+                        given.get("rise_time"), name, COMMAND, move.command.rise_time,
+                        rise_drive),
+            Requirement(f"{prefix}settling time (2 % band, from the command)",
+                        f"< {requirements['settling_time_s_max']:g} s", settling, "s",
+                        settling < requirements["settling_time_s_max"], given.get("settling"),
+                        name, COMMAND, move.command.settling_time, settle_drive),
+            Requirement(f"{prefix}overshoot", f"< {requirements['overshoot_percent_max']:g} %",
+                        overshoot, "%", overshoot < requirements["overshoot_percent_max"], None,
+                        name, PHYSICS, move.command.overshoot_percent, over_drive),
+            Requirement(f"{prefix}tracking error", f"< {band:.1f} deg", tracking, "deg",
+                        tracking < band, None, name, PHYSICS, 0.0, track_drive),
+        ]
+    for bearer, clearance in required_clearance.items():
+        if clearance > 0.0:
+            lift = move.lift[bearer]
+            rows.append(Requirement(f"{prefix}lift at {bearer}", f"> {1e3 * clearance:.1f} mm",
+                                    1e3 * lift, "mm", lift > clearance,
+                                    given.get(f"lift_{bearer}"), name, PHYSICS))
+    first = next(iter(cam_throw))
+    reached = move.position[first]
+    wanted = cam_throw[first] * (1 - np.cos(move.move.target)) / 2
+    label = "throw" if forward else "position"
+    rows.append(Requirement(f"{prefix}{label} at {first}", f"{1e3 * wanted:.1f} +- "
+                            f"{1e3 * THROW_TOLERANCE:g} mm", 1e3 * reached, "mm",
+                            abs(reached - wanted) <= THROW_TOLERANCE, given.get("throw"),
+                            name, PHYSICS))
+    return rows
 
 
 def check_requirements(metrics: ThrowMetrics, requirements: dict[str, float],
                        required_clearance: dict[str, float], cam_throw: dict[str, float],
-                       margins: tuple[float, float] | None = None,
+                       loops: Any = None,
                        paper: dict[str, float | None] | None = None) -> list[Requirement]:
-    """The paper's requirements (``requirements`` from paper_tables.toml) on a run.
+    """The paper's requirements (``requirements`` from paper_tables.toml) and ours (the
+    tracking error, the disk margins) on a run: every move, the worst live drive of each.
 
-    The worst powered drive is judged for rise, settling and overshoot.  ``margins``
-    is (gain margin [dB], phase margin [deg]) of the design's loop.
+    ``loops`` (a :class:`switchtwin.control.margins.LoopSet`, or None) holds the live
+    loops' single-loop margins and their disk margin at the scenario's operating point.
     """
     paper = paper or {}
-    rows: list[Requirement] = []
-    if margins is not None:
-        gain, phase = margins
-        rows.append(Requirement("phase margin", f"> {requirements['phase_margin_deg_min']:g} deg",
-                                phase, "deg", phase > requirements["phase_margin_deg_min"],
-                                paper.get("phase_margin")))
-        rows.append(Requirement("gain margin", f"> {requirements['gain_margin_db_min']:g} dB",
-                                gain, "dB", gain > requirements["gain_margin_db_min"],
-                                paper.get("gain_margin")))
-    steps = list(metrics.step.values())
-    if steps:
-        rise = max(s.rise_time for s in steps)
-        settling = max(s.settling_time for s in steps)
-        overshoot = max(s.overshoot_percent for s in steps)
-        rows += [
-            Requirement("rise time (10-90 %)", f"< {requirements['rise_time_s_max']:g} s", rise,
-                        "s", rise < requirements["rise_time_s_max"], paper.get("rise_time")),
-            Requirement("settling time (2 % band, from the command)",
-                        f"< {requirements['settling_time_s_max']:g} s", settling, "s",
-                        settling < requirements["settling_time_s_max"], paper.get("settling")),
-            Requirement("overshoot", f"< {requirements['overshoot_percent_max']:g} %", overshoot,
-                        "%", overshoot < requirements["overshoot_percent_max"], None),
-        ]
+    rows: list[Requirement] = [] if loops is None else _margin_rows(loops, requirements, paper)
+    moves = metrics.moves
+    rows += _move_rows(moves[0], requirements, required_clearance, cam_throw, paper)
     peak_drive = max(metrics.peak_current, key=metrics.peak_current.__getitem__)
     peak = metrics.peak_current[peak_drive]
     rows.append(Requirement(f"peak motor current ({peak_drive})",
                             f"< {requirements['motor_current_A_max']:g} A", peak, "A",
                             peak < requirements["motor_current_A_max"],
-                            paper.get("peak_current")))
-    for bearer, clearance in required_clearance.items():
-        if clearance > 0.0:
-            lift = metrics.lift[bearer]
-            rows.append(Requirement(f"lift at {bearer}", f"> {1e3 * clearance:.1f} mm",
-                                    1e3 * lift, "mm", lift > clearance,
-                                    paper.get(f"lift_{bearer}")))
-    first = next(iter(cam_throw))
-    throw = metrics.throw[first]
-    rows.append(Requirement(f"throw at {first}", f"{1e3 * cam_throw[first]:.1f} +- "
-                            f"{1e3 * THROW_TOLERANCE:g} mm", 1e3 * throw, "mm",
-                            abs(throw - cam_throw[first]) <= THROW_TOLERANCE,
-                            paper.get("throw")))
+                            paper.get("peak_current"), "", PHYSICS, None, peak_drive))
+    for move in moves[1:]:
+        rows += _move_rows(move, requirements, required_clearance, cam_throw, paper)
     return rows

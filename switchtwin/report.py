@@ -130,13 +130,46 @@ def healthy_current_changes(study) -> list[tuple[str, float, float, float | None
     return rows
 
 
+def render_loops(loops) -> list[str]:
+    """The live loops of a scenario: each loop's margins alone (the others closed), and the
+    disk margin of all of them at once."""
+    dead = f"; not loops (no power): {', '.join(loops.dead)}" if loops.dead else ""
+    lines = [f"Live position loops at {np.rad2deg(loops.angle):g} deg{dead}:"]
+    rows = [[drive, "alone, others closed", _format(m.gain_margin_db),
+             _format(m.phase_margin_deg), _format(m.phase_crossover, 1),
+             _format(m.gain_crossover, 3), "-"] for drive, m in loops.single.items()]
+    disk = loops.disk
+    rows.append([f"all {len(loops.single)}", "disk, all at once",
+                 _format(disk.gain_margin_db), _format(disk.phase_margin_deg), "-",
+                 _format(disk.frequency, 3), _format(disk.alpha, 3)])
+    lines += _table(["loop", "margin", "GM dB", "PM deg", "w_pc rad/s", "w rad/s",
+                     "disk alpha"], rows)
+    return lines
+
+
+def render_requirements(requirements) -> list[str]:
+    """The requirement table: what each judges, our figure, the command's own figure where
+    it has one, and whether the chosen command or the physics sets it."""
+    rows = [[r.name + (f" ({r.where})" if r.where and r.where not in r.name else ""),
+             r.limit, f"{_format(r.value)} {r.unit}",
+             "-" if r.command is None else _format(r.command),
+             r.decided_by, "pass" if r.passed else "FAIL", _format(r.paper)]
+            for r in requirements]
+    lines = _table(["requirement", "limit", "ours", "command alone", "set by", "check",
+                    "paper"], rows)
+    lines.append("set by: command = the shaped command's own figure, reproduced by any drive "
+                 "that tracks it (see the tracking error); physics = decided by the model")
+    return lines
+
+
 def render_case_study(study) -> str:
     """The main job's report as terminal text."""
     lines = [f"switchtwin case study: {study.design.name} ({study.design.source})", ""]
     m = study.margins
     if m is not None:
         lines.append(f"Stability margins of {m.drive}'s position loop, cams held at "
-                     f"{m.angle_deg:g} deg (inner loops closed, rail load included):")
+                     f"{m.angle_deg:g} deg, every drive powered (inner loops closed, rail "
+                     f"load included; each scenario's live loops are below):")
         rows = [["linearisation", _format(m.linear.gain_margin_db),
                  _format(m.linear.phase_crossover, 1), _format(m.linear.phase_margin_deg),
                  _format(m.linear.gain_crossover, 3)]]
@@ -157,10 +190,9 @@ def render_case_study(study) -> str:
                   f"  controller {report.run.controller}; "
                   f"{'PASS' if report.passed else 'FAIL'}: {report.outcome}",
                   f"  solver: {solver_summary(report.run)}"]
-        rows = [[r.name, r.limit, f"{_format(r.value)} {r.unit}", "pass" if r.passed else "FAIL",
-                 _format(r.paper)] for r in report.requirements]
-        lines += ["  " + line for line in _table(["requirement", "limit", "ours", "check",
-                                                  "paper"], rows)]
+        if report.loops is not None:
+            lines += ["  " + line for line in render_loops(report.loops)]
+        lines += ["  " + line for line in render_requirements(report.requirements)]
         peaks = ", ".join(f"{d} {v:.2f}" for d, v in report.metrics.peak_current.items())
         lines.append(f"  peak currents [A]: {peaks}")
         for quantity, ours, paper, note in report.comparisons:
@@ -239,6 +271,14 @@ def case_study_to_dict(study) -> dict[str, Any]:
                    r.run.result.attrs.items() if key.startswith("solver_")},
         "passed": r.passed, "throw_completed": r.throw_completed, "outcome": r.outcome,
         "requirements": [dataclasses.asdict(q) for q in r.requirements],
+        "loops": None if r.loops is None else {
+            "angle_deg": math.degrees(r.loops.angle), "live": list(r.loops.drives),
+            "dead": list(r.loops.dead),
+            "single": {d: dataclasses.asdict(m) for d, m in r.loops.single.items()},
+            "disk": dataclasses.asdict(r.loops.disk)},
+        "tracking_error_deg": [{"move": m.move.name, **{d: math.degrees(e) for d, e in
+                                                      m.tracking_error.items()}}
+                               for m in r.metrics.moves],
         "peak_current_A": r.metrics.peak_current,
         "lift_mm": {k: 1e3 * v for k, v in r.metrics.lift.items()},
         "throw_mm": {k: 1e3 * v for k, v in r.metrics.throw.items()},

@@ -82,6 +82,10 @@ def _holding_controller(design: Design, controller: str | None, angle: float,
 #: Frequency grid [rad/s] on which margins are found (python-control's FRD method: the
 #: polynomial method loses all precision on a loop of ~140 states).
 MARGIN_GRID = np.logspace(-2, 5, 4000)
+#: Grid [rad/s] of the live loops' margins: crossings bracketed on it are refined on the
+#: exact response, and the disk margin's worst frequency is found on it (4 points per
+#: 1 % of frequency).
+LOOPS_GRID = np.logspace(-2, 5, 1600)
 
 
 def _margins(loop) -> Margins:
@@ -275,12 +279,39 @@ def single_loop(response: NDArray, index: int) -> NDArray:
     return own - np.einsum("fk,fk->f", response[:, index, rest], closed)
 
 
-def margins_of_response(response: NDArray, frequencies: NDArray) -> Margins:
-    """Gain and phase margins of a SISO L(jw) sampled on ``frequencies`` (python-control's
-    FRD margins)."""
-    gm, pm, _, wpc, wgc, _ = control.stability_margins(control.frd(response, frequencies))
-    return Margins(float(20 * np.log10(gm)) if np.isfinite(gm) else float("inf"), float(wpc),
-                   float(pm), float(wgc))
+def crossing_margins(evaluate, frequencies: NDArray, response: NDArray) -> Margins:
+    """Gain and phase margins of a SISO loop by python-control's rules (the phase
+    crossover nearest 0 dB in |log GM|, the gain crossover of smallest |PM|), each
+    crossing bracketed on the grid ``frequencies`` [rad/s] (``response``: L there) and
+    found by Brent's method on the exact ``evaluate(w)`` = L(jw)."""
+    import scipy.optimize as optimise
+
+    def phase(w: float) -> float:
+        return float(np.angle(-evaluate(w)))
+
+    def modulus(w: float) -> float:
+        return float(abs(evaluate(w)) - 1.0)
+
+    brackets = np.nonzero(np.diff(np.sign(np.angle(-response))))[0]
+    brackets = brackets[np.real(response[brackets]) <= 0]
+    phase_crossovers = [optimise.brentq(phase, frequencies[k], frequencies[k + 1], xtol=1e-12,
+                                        rtol=1e-12) for k in brackets]
+    brackets = np.nonzero(np.diff(np.sign(np.abs(response) - 1.0)))[0]
+    gain_crossovers = [optimise.brentq(modulus, frequencies[k], frequencies[k + 1], xtol=1e-12,
+                                       rtol=1e-12) for k in brackets]
+    gain_margin, phase_crossover = float("inf"), float("nan")
+    if phase_crossovers:
+        with np.errstate(divide="ignore"):
+            margins = [-20 * np.log10(abs(evaluate(w))) for w in phase_crossovers]
+        k = int(np.argmin(np.abs(margins)))
+        gain_margin, phase_crossover = float(margins[k]), float(phase_crossovers[k])
+    phase_margin, gain_crossover = float("inf"), float("nan")
+    if gain_crossovers:
+        margins = [float(np.remainder(np.angle(evaluate(w), deg=True), 360.0) - 180.0)
+                   for w in gain_crossovers]
+        k = int(np.argmin(np.abs(margins)))
+        phase_margin, gain_crossover = margins[k], float(gain_crossovers[k])
+    return Margins(gain_margin, phase_crossover, phase_margin, gain_crossover)
 
 
 @dataclass(frozen=True)
@@ -311,7 +342,7 @@ def operating_mode(system: SwitchSystem, dead: tuple[str, ...]) -> DriveMode:
 
 def linearise_loops(design: Design, live: tuple[str, ...], dead: tuple[str, ...] = (),
                     angle_deg: float = 90.0, controller: str | None = None,
-                    frequencies: NDArray = MARGIN_GRID) -> LoopSet:
+                    frequencies: NDArray = LOOPS_GRID) -> LoopSet:
     """Cut every ``live`` drive's position loop at once around the cams held at
     ``angle_deg``, the ``dead`` drives unpowered (module docstring)."""
     angle = np.deg2rad(angle_deg)
@@ -339,7 +370,11 @@ def linearise_loops(design: Design, live: tuple[str, ...], dead: tuple[str, ...]
     plant = control.ss(closed - input_b @ output_c, input_b, output_c,
                        np.zeros((len(live), len(live))))
     response = -frequency_response(plant, frequencies)
-    single = {drive: margins_of_response(single_loop(response, k), frequencies)
-              for k, drive in enumerate(live)}
+    single = {}
+    for k, drive in enumerate(live):
+        def evaluate(w: float, k: int = k) -> complex:
+            return complex(single_loop(-frequency_response(plant, np.array([w])), k)[0])
+
+        single[drive] = crossing_margins(evaluate, frequencies, single_loop(response, k))
     return LoopSet(tuple(live), tuple(dead), angle, plant, single,
                    disk_margins(response, frequencies))
