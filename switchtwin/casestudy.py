@@ -281,14 +281,29 @@ def live_drives(design: Design, scenario: Scenario, until: float) -> list[str]:
             if d.bearer in scenario.powered(design) and failing.get(d.name, np.inf) > until]
 
 
-def scenario_loops(design: Design, scenario: Scenario, controller: str | None = None,
-                   angle_deg: float = 90.0) -> LoopSet:
-    """The scenario's live loops at its operating point, the cams at ``angle_deg``
-    (mid-throw): the drives that still have power at the end of the forward move are
-    loops; the others are unpowered (open circuit, braked if the design has a brake)."""
+def operating_point(run: ScenarioRun, angle_deg: float = 90.0
+                    ) -> tuple[tuple[str, ...], tuple[str, ...], tuple[float, ...]]:
+    """(live drives, dead drives, dead cams' angles [deg]) of a run when its command
+    passes ``angle_deg`` on the forward move: the drives that still have power at the end
+    of the forward move are live, and each dead cam is where the run had it."""
+    design, scenario, result = run.design, run.scenario, run.result
     live = tuple(live_drives(design, scenario, scenario.forward_end))
     dead = tuple(d for d in design.drive_names if d not in live)
-    return linearise_loops(design, live, dead, angle_deg, controller)
+    shaping = design.controller(run.controller).command_duration
+    command = SigmoidCommand(scenario.commands, shaping)(result.time)
+    passing = int(np.argmax(np.abs(command - command[0]) >= np.deg2rad(angle_deg)))
+    at = tuple(round(float(np.rad2deg(result.signal("cam_angle", drive=d)[passing])), 1)
+               for d in dead)
+    return live, dead, at
+
+
+def scenario_loops(run: ScenarioRun, angle_deg: float = 90.0) -> LoopSet:
+    """The live loops of a scenario's run at its operating point (:func:`operating_point`),
+    the live cams held at ``angle_deg`` (mid-throw), the dead drives unpowered (open
+    circuit, braked if the design has a brake)."""
+    live, dead, at = operating_point(run, angle_deg)
+    return linearise_loops(run.design, live, dead, angle_deg, run.controller,
+                           dead_angles_deg=at)
 
 
 def report_scenario(run: ScenarioRun, loops: LoopSet | None = None) -> ScenarioReport:
@@ -375,10 +390,9 @@ def run_case_study(design: Design, scenarios: list[Scenario], settings: SolverSe
 
     def loops_of(run: ScenarioRun) -> LoopSet:
         # scenarios with the same live drives, brake and controller share one linearisation
-        key = (run.design.brake, run.controller,
-               tuple(live_drives(run.design, run.scenario, run.scenario.forward_end)))
+        key = (run.design.brake, run.controller, operating_point(run))
         if key not in found:
-            found[key] = scenario_loops(run.design, run.scenario, run.controller)
+            found[key] = scenario_loops(run)
         return found[key]
 
     reports = []

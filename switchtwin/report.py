@@ -133,7 +133,10 @@ def healthy_current_changes(study) -> list[tuple[str, float, float, float | None
 def render_loops(loops) -> list[str]:
     """The live loops of a scenario: each loop's margins alone (the others closed), and the
     disk margin of all of them at once."""
-    dead = f"; not loops (no power): {', '.join(loops.dead)}" if loops.dead else ""
+    dead = ("; not loops (no power): " + ", ".join(
+        f"{d} (cam at {np.rad2deg(a):.1f} deg)" for d, a in zip(loops.dead, loops.dead_angles,
+                                                                strict=True))
+        if loops.dead else "")
     lines = [f"Live position loops at {np.rad2deg(loops.angle):g} deg{dead}:"]
     rows = [[drive, "alone, others closed", _format(m.gain_margin_db),
              _format(m.phase_margin_deg), _format(m.phase_crossover, 1),
@@ -274,6 +277,7 @@ def case_study_to_dict(study) -> dict[str, Any]:
         "loops": None if r.loops is None else {
             "angle_deg": math.degrees(r.loops.angle), "live": list(r.loops.drives),
             "dead": list(r.loops.dead),
+            "dead_cam_angles_deg": [math.degrees(a) for a in r.loops.dead_angles],
             "single": {d: dataclasses.asdict(m) for d, m in r.loops.single.items()},
             "disk": dataclasses.asdict(r.loops.disk)},
         "tracking_error_deg": [{"move": m.move.name, **{d: math.degrees(e) for d, e in

@@ -325,6 +325,7 @@ class LoopSet:
     drives: tuple[str, ...]
     dead: tuple[str, ...]
     angle: float
+    dead_angles: tuple[float, ...]
     plant: control.StateSpace
     single: dict[str, Margins]
     disk: DiskMargins
@@ -342,14 +343,19 @@ def operating_mode(system: SwitchSystem, dead: tuple[str, ...]) -> DriveMode:
 
 def linearise_loops(design: Design, live: tuple[str, ...], dead: tuple[str, ...] = (),
                     angle_deg: float = 90.0, controller: str | None = None,
-                    frequencies: NDArray = LOOPS_GRID) -> LoopSet:
+                    frequencies: NDArray = LOOPS_GRID,
+                    dead_angles_deg: tuple[float, ...] | None = None) -> LoopSet:
     """Cut every ``live`` drive's position loop at once around the cams held at
-    ``angle_deg``, the ``dead`` drives unpowered (module docstring)."""
+    ``angle_deg``, the ``dead`` drives unpowered, their cams at ``dead_angles_deg``
+    (default: ``angle_deg`` too) (module docstring)."""
     angle = np.deg2rad(angle_deg)
     names = design.drive_names
     probe = SwitchSystem(design, _holding_controller(design, controller, angle, None))
     mode = operating_mode(probe, dead)
-    x0 = probe.equilibrium(angle, mode=mode)
+    angles = np.full(len(names), angle)
+    for drive, value in zip(dead, dead_angles_deg or (angle_deg,) * len(dead), strict=True):
+        angles[names.index(drive)] = np.deg2rad(value)
+    x0 = probe.equilibrium(angles, mode=mode)
     closed = probe.jacobian(0.0, x0, mode)
     step = 1e-4
     scale = probe.absolute_tolerance(1e3)
@@ -376,5 +382,6 @@ def linearise_loops(design: Design, live: tuple[str, ...], dead: tuple[str, ...]
             return complex(single_loop(-frequency_response(plant, np.array([w])), k)[0])
 
         single[drive] = crossing_margins(evaluate, frequencies, single_loop(response, k))
-    return LoopSet(tuple(live), tuple(dead), angle, plant, single,
+    return LoopSet(tuple(live), tuple(dead), angle,
+                   tuple(float(angles[names.index(d)]) for d in dead), plant, single,
                    disk_margins(response, frequencies))
