@@ -25,6 +25,7 @@ from switchtwin.control.margins import (
     sweep_response,
 )
 from switchtwin.design import Design
+from switchtwin.errors import InputError
 from switchtwin.metrics import (
     Requirement,
     ThrowMetrics,
@@ -100,6 +101,7 @@ class CaseStudy:
     margins: MarginReport | None
     controllers: list[ControllerRow]
     brake_failure: ScenarioReport | None
+    sensitivity: Sensitivity | None = None
 
     @property
     def passed(self) -> bool:
@@ -406,3 +408,173 @@ def run_case_study(design: Design, scenarios: list[Scenario], settings: SolverSe
         brake = report_scenario(run, loops_of(run))
     rows = controller_rows(design, settings) if controllers else []
     return CaseStudy(design, reports, margins, rows, brake)
+
+
+# -- sensitivity of the verdicts to the design file's assumed values ------------------------
+#: The assumed values the sensitivity table scales: (label, dotted names scaled together,
+#: what bounds them).  Names are the design file's (switchtwin.sweep.names); of a group,
+#: the names the design file has are scaled (the rail damping's depend on its model).
+ASSUMED_VALUES: tuple[tuple[str, tuple[str, ...], str], ...] = (
+    ("contact stiffness", ("contact.stiffness_vertical_N_per_mm",
+                           "contact.stiffness_lateral_N_per_mm"), ""),
+    ("contact damping", ("contact.damping_vertical_N_s_per_mm",
+                         "contact.damping_lateral_N_s_per_mm"), ""),
+    ("deck stiffness", ("deck.stiffness_N_per_mm",), ""),
+    ("slot half width", ("contact.slot_half_width_mm",),
+     "at most half the hopper width"),
+    ("hopper width", ("contact.hopper_width_mm",), "at least twice the slot half width"),
+    ("rail damping ratio", ("rail.damping.ratio", "rail.damping.ratios",
+                            "rail.damping.ratio_first_lateral",
+                            "rail.damping.ratio_first_vertical"), "a ratio in [0, 1)"),
+    ("gearhead Coulomb friction", ("drive.gearhead_coulomb_torque_Nm",), ""),
+    ("cam clearance", ("cam.clearance_mm",), "smaller than every cam radius"),
+)
+#: The factors each assumed value is scaled by.
+SENSITIVITY_FACTORS = (0.1, 10.0)
+
+
+@dataclass(frozen=True)
+class SensitivityRow:
+    """One assumed value scaled by ``factor`` on one scenario: the values set, whether the
+    run completed ("ok") or failed (its ``error``), and the verdicts that differ from the
+    unscaled design's (requirement name -> passed now; a failed run flips everything)."""
+
+    label: str
+    factor: float
+    values: dict[str, float | list[float]]
+    bound: str
+    scenario: str
+    status: str
+    error: str | None
+    flipped: dict[str, bool]
+    passed: bool
+
+
+@dataclass(frozen=True)
+class Sensitivity:
+    """The sensitivity table and what it cost [s]."""
+
+    rows: list[SensitivityRow]
+    wall_s: float
+    runs: int
+
+
+def requirement_name(requirement: Requirement) -> str:
+    """A requirement's name without the drive it names (stable across designs)."""
+    name = requirement.name
+    return name.split(" (")[0] if name.endswith(")") and " (" in name else name
+
+
+def assumed_sensitivity(design_name: str, scenario_names: list[str],
+                        settings: SolverSettings | None = None,
+                        factors: tuple[float, ...] = SENSITIVITY_FACTORS,
+                        values: tuple[tuple[str, tuple[str, ...], str], ...] = ASSUMED_VALUES
+                        ) -> Sensitivity:
+    """Each assumed value of the design file ``design_name`` (bundled name or path) at
+    each factor, on each scenario (bundled names or scenario files): which verdicts flip
+    against the unscaled design.
+
+    The points run through the sweep engine's evaluation (serially, here, into a
+    temporary store: rows of an earlier code are never reused); margins are judged too,
+    at each scenario's operating point (its live loops, the dead cams where the unscaled
+    run had them).  A point whose design the validator refuses, or whose run fails, is
+    reported with its message and counts as flipping every verdict."""
+    import tempfile
+    import time
+
+    from switchtwin.design import parse_design
+    from switchtwin.metrics import _margin_rows
+    from switchtwin.sweep.engine import plan, run_tasks
+    from switchtwin.sweep.names import get_value, resolve, with_values
+    from switchtwin.scenarios import parse_scenario
+    from switchtwin.sweep.spec import Point, ScenarioData, read_design_data, read_scenario_data
+
+    start = time.perf_counter()
+    data, source = read_design_data(design_name)
+    read = [read_scenario_data(name) for name in scenario_names]
+    scenarios = [parse_scenario(document, where) for document, where in read]
+    documents = tuple(ScenarioData(s.name, document, where)
+                      for s, (document, where) in zip(scenarios, read, strict=True))
+    points = [Point(0, {}, data, source, documents)]
+    meta = []
+    def present(name: str) -> bool:
+        try:
+            resolve(data, name)
+        except InputError:
+            return False
+        return True
+
+    def times(value, factor: float):
+        return ([factor * float(v) for v in value] if isinstance(value, list)
+                else factor * float(value))
+
+    for label, group, bound in values:
+        names = [name for name in group if present(name)]
+        paths = [resolve(data, name) for name in names]
+        for factor in factors:
+            scaled = {name: times(get_value(data, path), factor)
+                      for name, path in zip(names, paths, strict=True)}
+            edits = [(path, scaled[name]) for name, path in zip(names, paths, strict=True)]
+            points.append(Point(len(points), {f"value.{k}": v for k, v in scaled.items()},
+                                with_values(data, edits), source, documents))
+            meta.append((label, factor, scaled, bound))
+    rows_of: dict[int, dict[str, dict]] = {}
+    with tempfile.TemporaryDirectory(prefix="switchtwin-sensitivity-") as folder:
+        tasks, total, done, _ = plan(points, folder, ("*",), False, settings)
+
+        def take(rows: list[dict]) -> None:
+            for row in rows:
+                rows_of.setdefault(int(row["point"]), {})[row["scenario"]] = row
+
+        run_tasks(tasks, folder, total, done, workers=0, progress=False, on_rows=take)
+    base_design = parse_design(data, source)
+    base_runs = {s.name: run_scenario(base_design, s, settings, profiles=False)
+                 for s in scenarios}
+    base_points = {name: operating_point(run) for name, run in base_runs.items()}
+    requirements = paper_tables()["requirements"]
+
+    def margin_verdicts(design: Design, scenario: Scenario) -> dict[str, bool]:
+        live, dead, at = base_points[scenario.name]
+        loops = linearise_loops(design, live, dead, 90.0, base_runs[scenario.name].controller,
+                                dead_angles_deg=at)
+        return {requirement_name(r): r.passed for r in _margin_rows(loops, requirements, {})}
+
+    def verdicts_of(index: int, design: Design | None, scenario: Scenario
+                    ) -> tuple[str, str | None, dict[str, bool]]:
+        row = rows_of.get(index, {}).get(scenario.name)
+        if row is None or row["status"] != "ok" or design is None:
+            return "failed", (None if row is None else row["error"]), {}
+        verdicts = {key[3:]: bool(value) for key, value in row.items()
+                    if key.startswith("ok_") and value is not None and value == value}
+        try:
+            verdicts.update(margin_verdicts(design, scenario))
+        except Exception as error:          # a linearisation that fails is a flip too
+            return "failed", f"margins: {type(error).__name__}: {error}", {}
+        return "ok", None, verdicts
+
+    from switchtwin.sweep.evaluate import requirement_key
+
+    base = {s.name: verdicts_of(0, base_design, s)[2] for s in scenarios}
+    names = {s.name: {requirement_key(r.name): requirement_name(r) for r in
+                      report_scenario(base_runs[s.name]).requirements} for s in scenarios}
+    for s in scenarios:
+        names[s.name].update({k: k for k in base[s.name] if k not in names[s.name]})
+    rows = []
+    for index, (label, factor, scaled, bound) in enumerate(meta, start=1):
+        try:
+            design = parse_design(points[index].design, source)
+        except Exception:
+            design = None
+        for scenario in scenarios:
+            status, error, verdicts = verdicts_of(index, design, scenario)
+            reference = base[scenario.name]
+            if status == "ok":
+                flipped = {names[scenario.name].get(k, k): v for k, v in verdicts.items()
+                           if k in reference and reference[k] != v}
+            else:
+                flipped = {names[scenario.name].get(k, k): False for k in reference}
+            rows.append(SensitivityRow(label, factor, scaled, bound, scenario.name, status,
+                                       error, flipped,
+                                       status == "ok" and all(verdicts.values())))
+    return Sensitivity(rows, time.perf_counter() - start, len(points) * len(scenarios))
+

@@ -96,6 +96,11 @@ def _run(arguments: argparse.Namespace) -> int:
               f"machine, then loaded from Numba's cache)", flush=True)
     study = run_case_study(design, scenarios, settings, sweep=not arguments.no_sweep,
                            controllers=not arguments.scenario, brake_variant=True)
+    if arguments.assumed_sensitivity:
+        from switchtwin.casestudy import assumed_sensitivity
+
+        study = dataclasses.replace(study, sensitivity=assumed_sensitivity(
+            arguments.design, names, settings))
     out = Path(arguments.out)
     written = []
     for report in study.scenarios + ([study.brake_failure] if study.brake_failure else []):
@@ -388,6 +393,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="relative tolerance of the reference solver (default 1e-5)")
     run.add_argument("--output-step", type=float, default=2e-3,
                      help="sampling step of the results [s] (default 0.002)")
+    run.add_argument("--assumed-sensitivity", action="store_true",
+                     help="also run each assumed value of the design file at x0.1 and x10 "
+                     "on every scenario and report which verdicts flip (extra runs and "
+                     "linearisations: about two minutes)")
     run.set_defaults(handler=_run)
 
     margins = commands.add_parser("margins", help="stability margins, Bode and Nichols",

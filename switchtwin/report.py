@@ -165,6 +165,39 @@ def render_requirements(requirements) -> list[str]:
     return lines
 
 
+def render_sensitivity(sensitivity) -> list[str]:
+    """The assumed values at each factor: which verdicts flip, per scenario."""
+    lines = [f"Sensitivity of the verdicts to the design file's assumed values "
+             f"({sensitivity.runs} runs, {sensitivity.wall_s:.0f} s): each value scaled, "
+             f"the verdicts that differ from the unscaled design's (a run that fails "
+             f"flips every verdict):"]
+    rows = []
+    for r in sensitivity.rows:
+        values = ", ".join(f"{name.split('.')[-1]} = {_number(value)}"
+                           for name, value in r.values.items())
+        if r.status != "ok":
+            flips = f"run failed: {r.error}"
+        elif r.flipped:
+            flips = ", ".join(f"{name} -> {'pass' if now else 'FAIL'}"
+                              for name, now in r.flipped.items())
+        else:
+            flips = "none"
+        rows.append([r.label, f"x{r.factor:g}", values, r.scenario, flips])
+    lines += _table(["assumed value", "factor", "values", "scenario", "verdicts that flip"],
+                    rows)
+    bounds = sorted({f"{r.label}: {r.bound}" for r in sensitivity.rows if r.bound})
+    if bounds:
+        lines.append("bounded by the design's validator: " + "; ".join(bounds))
+    lines.append("")
+    return lines
+
+
+def _number(value) -> str:
+    if isinstance(value, list):
+        return "[" + ", ".join(_number(v) for v in value) + "]"
+    return f"{value:.4g}"
+
+
 def render_case_study(study) -> str:
     """The main job's report as terminal text."""
     lines = [f"switchtwin case study: {study.design.name} ({study.design.source})", ""]
@@ -227,6 +260,8 @@ def render_case_study(study) -> str:
                          f"feedforward supplies the move's speed, so the loops do not need "
                          f"large errors (and currents) to make it.")
         lines.append("")
+    if study.sensitivity is not None:
+        lines += render_sensitivity(study.sensitivity)
     verdict = "ALL REQUIREMENTS PASS" if study.passed else "SOME REQUIREMENTS FAIL"
     lines.append(f"{verdict} in: {', '.join(s.run.scenario.name for s in study.scenarios)}")
     return "\n".join(lines)
@@ -293,6 +328,10 @@ def case_study_to_dict(study) -> dict[str, Any]:
     data["healthy_current_changes"] = [{"drive": d, "normal_A": n, "failure_A": f,
                                         "failure_brake_A": b}
                                        for d, n, f, b in healthy_current_changes(study)]
+    if study.sensitivity is not None:
+        data["sensitivity"] = {"wall_s": study.sensitivity.wall_s,
+                               "runs": study.sensitivity.runs,
+                               "rows": [dataclasses.asdict(r) for r in study.sensitivity.rows]}
     data["controllers"] = [{"name": r.name, "rise_time_s": r.rise_time,
                             "settling_time_s": r.settling_time, "peak_current_B1M1_A":
                             r.peak_current, "paper": r.paper} for r in study.controllers]

@@ -7,18 +7,17 @@ Rayleigh closed form zeta = phi1 / (2 omega) + phi2 omega / 2 of the earlier mod
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
 import scipy.linalg as la
 
 from switchtwin.assembly import Assembly
-from switchtwin.design import RailDamping, load_design
+from switchtwin.design import RailDamping, load_design, parse_design
 from switchtwin.errors import InputError
 from switchtwin.rail import ModalDamping
 from switchtwin.rail.damping import modal_damping_matrix
 from switchtwin.rail.modal import ModalRail, _bending_matrices
+from switchtwin.sweep.spec import read_design_data
 
 DESIGN = load_design()
 RAIL = DESIGN.rail.build()
@@ -37,8 +36,19 @@ def _damped_ratios(mass, damping, stiffness, count):
     return -eigenvalues.real / np.abs(eigenvalues), np.abs(eigenvalues)
 
 
-def test_the_bundled_design_uses_two_percent_modal_damping() -> None:
-    assert DESIGN.rail.damping == RailDamping("modal", ratio=0.02)
+def _modal_design(**damping):
+    """The bundled design with [rail.damping] replaced (through the design file reader)."""
+    data, source = read_design_data("repoint")
+    data["rail"]["damping"] = {"model": "modal", **damping}
+    return parse_design(data, source)
+
+
+def test_the_design_file_reads_both_laws() -> None:
+    assert DESIGN.rail.damping == RailDamping("rayleigh", ratio_first_lateral=0.02,
+                                              ratio_first_vertical=0.02)
+    assert _modal_design(ratio=0.03).rail.damping == RailDamping("modal", ratio=0.03)
+    assert _modal_design(ratios=[0.01, 0.02]).rail.damping == RailDamping(
+        "modal", ratios=(0.01, 0.02))
 
 
 @pytest.mark.parametrize("basis", ["full", "reduced"])
@@ -105,15 +115,15 @@ def test_ratios_per_mode_follow_the_modes_in_frequency_order() -> None:
 
 def test_the_assembled_switch_damps_every_rail_mode_with_the_design_ratio() -> None:
     """What the integrators see: the packed 2 zeta omega of every rail mode of the switch,
-    for the bundled (modal) design and for the Rayleigh option."""
-    packed = Assembly(DESIGN, None, None).packed
+    for a design file asking for 2 % modal damping and for the bundled (Rayleigh) one;
+    and a wrong count of per-mode ratios is an error naming the design field."""
+    packed = Assembly(_modal_design(ratio=0.02), None, None).packed
     np.testing.assert_allclose(packed.mode_damping / (2 * np.sqrt(packed.omega2)), 0.02,
                                rtol=1e-12)
-    rail = replace(DESIGN.rail, damping=RailDamping("rayleigh", ratio_first_lateral=0.02,
-                                                    ratio_first_vertical=0.02))
-    rayleigh = replace(DESIGN, rail=rail, rails=tuple(replace(r, rail=rail)
-                                                      for r in DESIGN.rails))
-    packed = Assembly(rayleigh, None, None).packed
+    with pytest.raises(InputError) as caught:
+        Assembly(_modal_design(ratios=[0.02] * 3), None, None)
+    assert caught.value.field == "rail.damping.ratios"
+    packed = Assembly(DESIGN, None, None).packed
     omega = np.sqrt(packed.omega2)
     np.testing.assert_allclose(packed.mode_damping / (2 * omega),
                                RAIL.rayleigh_damping(0.02, 0.02).ratio_at(omega), rtol=1e-12)

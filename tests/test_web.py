@@ -72,7 +72,7 @@ def test_every_value_of_the_file_is_a_field_in_file_order(design_file, fields):
     data, _, _ = design_file
     names = list(fields)
     assert names[0] == "name"
-    assert "rail.damping.ratio" in names
+    assert "rail.damping.ratio_first_lateral" in names
     assert [n for n in names if n.endswith("cam_radius_mm")] == [
         "bearers[0].cam_radius_mm", "bearers[1].cam_radius_mm", "bearers[2].cam_radius_mm"]
     assert fields[B2_RADIUS].value == data["bearers"][1]["cam_radius_mm"]
@@ -84,7 +84,7 @@ def test_every_value_of_the_file_is_a_field_in_file_order(design_file, fields):
 @pytest.mark.parametrize("name, bad", [(B2_RADIUS, -3.0), ("rail.elements", 0),
                                        ("rail.poisson_ratio", 0.7),
                                        ("model.low_modes", 1000),
-                                       ("rail.damping.ratio", 1.5)])
+                                       ("rail.damping.ratio_first_vertical", 1.5)])
 def test_allowed_range_is_the_validators_own_words(design_file, fields, name, bad):
     """The form's range equals what parse_design says for another bad value."""
     data, _, _ = design_file

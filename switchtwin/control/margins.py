@@ -82,10 +82,10 @@ def _holding_controller(design: Design, controller: str | None, angle: float,
 #: Frequency grid [rad/s] on which margins are found (python-control's FRD method: the
 #: polynomial method loses all precision on a loop of ~140 states).
 MARGIN_GRID = np.logspace(-2, 5, 4000)
-#: Grid [rad/s] of the live loops' margins: crossings bracketed on it are refined on the
-#: exact response, and the disk margin's worst frequency is found on it (4 points per
-#: 1 % of frequency).
-LOOPS_GRID = np.logspace(-2, 5, 1600)
+#: Grid [rad/s] of the live loops' margins, 100 points a decade: crossings bracketed on
+#: it and the disk margin's worst point found on it are then refined on the exact
+#: response.
+LOOPS_GRID = np.logspace(-2, 5, 701)
 
 
 def _margins(loop) -> Margins:
@@ -221,7 +221,7 @@ def structured_norm(matrix: NDArray) -> float:
     perron = 0.5 * (np.log(left) - np.log(right))          # d_i^2 = u_i / v_i
 
     def scaled(log_d: NDArray) -> float:
-        d = np.exp(np.concatenate([[0.0], log_d]))
+        d = np.exp(np.clip(np.concatenate([[0.0], log_d]), -30.0, 30.0))
         return float(la.svdvals(d[:, None] * m / d[None, :])[0])
 
     first = min((np.zeros(n - 1), perron[1:] - perron[0]), key=scaled)
@@ -232,11 +232,19 @@ def structured_norm(matrix: NDArray) -> float:
     return float(min(best, found.fun))
 
 
-def disk_margins(response: NDArray, frequencies: NDArray) -> DiskMargins:
+def _balanced_norm(loop: NDArray) -> float:
+    """mu (its upper bound) of S - I/2 for one loop matrix L (m, m)."""
+    identity = np.eye(loop.shape[0])
+    return structured_norm(np.linalg.inv(identity + loop) - 0.5 * identity)
+
+
+def disk_margins(response: NDArray, frequencies: NDArray, evaluate=None) -> DiskMargins:
     """Balanced disk margin of the loop matrix L(jw) given on ``frequencies`` [rad/s],
     ``response`` of shape (n_frequencies, m, m) (module docstring).  The structured norm
     is bounded above by sigma_max, so frequencies are visited by decreasing sigma_max and
-    the search stops once sigma_max is below the worst mu found."""
+    the search stops once sigma_max is below the worst mu found.  With ``evaluate(w)`` =
+    L(jw) (m, m) the worst point is refined between its grid neighbours (bounded scalar
+    search on log w)."""
     response = np.asarray(response, dtype=complex)
     if response.ndim == 1:
         response = response[:, None, None]
@@ -248,13 +256,21 @@ def disk_margins(response: NDArray, frequencies: NDArray) -> DiskMargins:
         worst = int(np.argmax(values))
         return DiskMargins.from_alpha(1.0 / values[worst], frequencies[worst])
     bounds = np.array([la.svdvals(b)[0] for b in balanced])
-    worst_mu, worst_at = 0.0, float("nan")
+    worst_mu, worst_at, worst_k = 0.0, float("nan"), 0
     for k in np.argsort(bounds)[::-1]:
         if bounds[k] <= worst_mu:
             break
         mu = structured_norm(balanced[k])
         if mu > worst_mu:
-            worst_mu, worst_at = mu, float(frequencies[k])
+            worst_mu, worst_at, worst_k = mu, float(frequencies[k]), int(k)
+    if evaluate is not None:
+        low = np.log(frequencies[max(worst_k - 1, 0)])
+        high = np.log(frequencies[min(worst_k + 1, frequencies.size - 1)])
+        found = opt.minimize_scalar(lambda u: -_balanced_norm(evaluate(float(np.exp(u)))),
+                                    bounds=(low, high), method="bounded",
+                                    options={"xatol": 1e-4})
+        if -found.fun > worst_mu:
+            worst_mu, worst_at = float(-found.fun), float(np.exp(found.x))
     return DiskMargins.from_alpha(1.0 / worst_mu, worst_at)
 
 
@@ -376,12 +392,16 @@ def linearise_loops(design: Design, live: tuple[str, ...], dead: tuple[str, ...]
     plant = control.ss(closed - input_b @ output_c, input_b, output_c,
                        np.zeros((len(live), len(live))))
     response = -frequency_response(plant, frequencies)
+
+    def loop_at(w: float) -> NDArray:
+        return -frequency_response(plant, np.array([w]))[0]
+
     single = {}
     for k, drive in enumerate(live):
         def evaluate(w: float, k: int = k) -> complex:
-            return complex(single_loop(-frequency_response(plant, np.array([w])), k)[0])
+            return complex(single_loop(loop_at(w)[None], k)[0])
 
         single[drive] = crossing_margins(evaluate, frequencies, single_loop(response, k))
     return LoopSet(tuple(live), tuple(dead), angle,
                    tuple(float(angles[names.index(d)]) for d in dead), plant, single,
-                   disk_margins(response, frequencies))
+                   disk_margins(response, frequencies, loop_at))
