@@ -483,7 +483,7 @@ def assumed_sensitivity(design_name: str, scenario_names: list[str],
     import time
 
     from switchtwin.design import parse_design
-    from switchtwin.metrics import _margin_rows
+    from switchtwin.metrics import margin_requirements
     from switchtwin.sweep.engine import plan, run_tasks
     from switchtwin.sweep.names import get_value, resolve, with_values
     from switchtwin.scenarios import parse_scenario
@@ -537,7 +537,8 @@ def assumed_sensitivity(design_name: str, scenario_names: list[str],
         live, dead, at = base_points[scenario.name]
         loops = linearise_loops(design, live, dead, 90.0, base_runs[scenario.name].controller,
                                 dead_angles_deg=at)
-        return {requirement_name(r): r.passed for r in _margin_rows(loops, requirements, {})}
+        return {requirement_name(r): r.passed
+                for r in margin_requirements(loops, requirements, {})}
 
     def verdicts_of(index: int, design: Design | None, scenario: Scenario
                     ) -> tuple[str, str | None, dict[str, bool]]:

@@ -223,7 +223,7 @@ class Requirement:
     where: str = ""
 
 
-def _margin_rows(loops: Any, requirements: dict[str, float],
+def margin_requirements(loops: Any, requirements: dict[str, float],
                  paper: dict[str, float | None]) -> list[Requirement]:
     """Worst single-loop margins of the live loops, and their disk margin together."""
     rows: list[Requirement] = []
@@ -317,7 +317,8 @@ def check_requirements(metrics: ThrowMetrics, requirements: dict[str, float],
     loops' single-loop margins and their disk margin at the scenario's operating point.
     """
     paper = paper or {}
-    rows: list[Requirement] = [] if loops is None else _margin_rows(loops, requirements, paper)
+    rows: list[Requirement] = ([] if loops is None
+                               else margin_requirements(loops, requirements, paper))
     moves = metrics.moves
     rows += _move_rows(moves[0], requirements, required_clearance, cam_throw, paper)
     peak_drive = max(metrics.peak_current, key=metrics.peak_current.__getitem__)

@@ -133,8 +133,8 @@ def design_with(tmp_path: Path, old: str, new: str) -> Path:
     ('model = "rayleigh"\nratio_first_lateral = 0.02\nratio_first_vertical = 0.02',
      'model = "modal"\nratios = [0.02, -0.1]', "rail.damping.ratios[1]", "[0, 1)"),
     ('model = "rayleigh"\nratio_first_lateral = 0.02\nratio_first_vertical = 0.02',
-     'model = "modal"\nratio = 0.02\nratio_first_lateral = 0.02', "rail.damping.ratio_first_lateral",
-     "known key"),
+     'model = "modal"\nratio = 0.02\nratio_first_lateral = 0.02',
+     "rail.damping.ratio_first_lateral", "known key"),
     ("gravity = 9.81", "gravity = 9.81\nsleepers = 11", "rail.sleepers", "known key"),
     ("name = \"REPOINT stub switch\"", "", "name", "required"),
 ])

@@ -77,7 +77,8 @@ def test_structured_norm_of_a_coupled_constant_loop(a, b) -> None:
     balanced = np.linalg.inv(np.eye(2) + loop) - 0.5 * np.eye(2)
     c = np.sqrt(a * b)
     assert structured_norm(balanced) == pytest.approx(1 / (1 - c) - 0.5, rel=1e-6)
-    disk = disk_margins(np.broadcast_to(loop, (GRID.size, 2, 2)), GRID)
+    few = GRID[::400]            # a constant loop: every frequency is the worst
+    disk = disk_margins(np.broadcast_to(loop, (few.size, 2, 2)), few)
     assert disk.alpha == pytest.approx(2 * (1 - c) / (1 + c), rel=1e-6)
     if a != b:
         assert np.linalg.svd(balanced, compute_uv=False)[0] > structured_norm(balanced) * 1.01

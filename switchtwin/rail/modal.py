@@ -126,7 +126,8 @@ class ModalRail:
         return cls._build(rail, port_nodes, damping, eigenvalues, ritz @ reduced_vectors, dofs)
 
     @classmethod
-    def _build(cls, rail: ClampedRail, port_nodes: list[int], damping: RayleighDamping | ModalDamping,
+    def _build(cls, rail: ClampedRail, port_nodes: list[int],
+               damping: RayleighDamping | ModalDamping,
                eigenvalues: NDArray, vectors: NDArray, dofs: NDArray) -> ModalRail:
         nodes = np.array(port_nodes, dtype=int)
         if nodes.size == 0 or nodes.min() < 1 or nodes.max() > rail.n_elements:
