@@ -299,11 +299,13 @@ def operating_point(run: ScenarioRun, angle_deg: float = 90.0
     return live, dead, at
 
 
-def scenario_loops(run: ScenarioRun, angle_deg: float = 90.0) -> LoopSet:
+def scenario_loops(run: ScenarioRun, angle_deg: float = 90.0) -> LoopSet | None:
     """The live loops of a scenario's run at its operating point (:func:`operating_point`),
     the live cams held at ``angle_deg`` (mid-throw), the dead drives unpowered (open
-    circuit, braked if the design has a brake)."""
+    circuit, braked if the design has a brake); None if no drive is live."""
     live, dead, at = operating_point(run, angle_deg)
+    if not live:
+        return None
     return linearise_loops(run.design, live, dead, angle_deg, run.controller,
                            dead_angles_deg=at)
 
@@ -388,9 +390,9 @@ def run_case_study(design: Design, scenarios: list[Scenario], settings: SolverSe
                    brake_variant: bool = True) -> CaseStudy:
     """Run the scenarios and everything the report needs (see the module docstring)."""
     margins = margin_report(design, sweep=sweep)
-    found: dict[tuple, LoopSet] = {}
+    found: dict[tuple, LoopSet | None] = {}
 
-    def loops_of(run: ScenarioRun) -> LoopSet:
+    def loops_of(run: ScenarioRun) -> LoopSet | None:
         # scenarios with the same live drives, brake and controller share one linearisation
         key = (run.design.brake, run.controller, operating_point(run))
         if key not in found:
@@ -535,6 +537,8 @@ def assumed_sensitivity(design_name: str, scenario_names: list[str],
 
     def margin_verdicts(design: Design, scenario: Scenario) -> dict[str, bool]:
         live, dead, at = base_points[scenario.name]
+        if not live:
+            return {}
         loops = linearise_loops(design, live, dead, 90.0, base_runs[scenario.name].controller,
                                 dead_angles_deg=at)
         return {requirement_name(r): r.passed

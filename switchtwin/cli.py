@@ -396,7 +396,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--assumed-sensitivity", action="store_true",
                      help="also run each assumed value of the design file at x0.1 and x10 "
                      "on every scenario and report which verdicts flip (extra runs and "
-                     "linearisations: about two minutes)")
+                     "linearisations: about a minute)")
     run.set_defaults(handler=_run)
 
     margins = commands.add_parser("margins", help="stability margins, Bode and Nichols",
