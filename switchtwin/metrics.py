@@ -11,11 +11,11 @@ Definitions (each computed where it is defined below):
   the step (0 when it never goes beyond);
 - peak current: max |i| of each motor over the run;
 - lift: the largest vertical displacement of each bearer's rail node (the lowest
-  of the rails it is on) during the first move, against the bearer's required
-  clearance;
-- throw: each bearer's lateral displacement (on the first rail it is on) at the
-  end of the first move's window, against 2 r of its cam; B1 must be within 1 mm of
-  it;
+  of the rails it is on) during a move, against the bearer's required clearance;
+- throw (position): each bearer's lateral displacement (on the first rail it is on)
+  at the end of a move's window, against the cam's lateral pin position at the
+  commanded angle, r (1 - cos theta) (2 r for the forward throw, 0 for the return);
+  B1 must be within 1 mm of it;
 - tracking error: max |theta - theta_command| of each live drive's cam angle during a
   move's window, theta_command the shaped command the controller follows.  Limit: the
   settling band (2 % of the step, 3.6 deg for 180 deg), so that a drive that passes
