@@ -130,13 +130,82 @@ def healthy_current_changes(study) -> list[tuple[str, float, float, float | None
     return rows
 
 
+def render_loops(loops) -> list[str]:
+    """The live loops of a scenario: each loop's margins alone (the others closed), and the
+    disk margin of all of them at once."""
+    dead = ("; not loops (no power): " + ", ".join(
+        f"{d} (cam at {np.rad2deg(a):.1f} deg)" for d, a in zip(loops.dead, loops.dead_angles,
+                                                                strict=True))
+        if loops.dead else "")
+    lines = [f"Live position loops at {np.rad2deg(loops.angle):g} deg{dead}:"]
+    rows = [[drive, "alone, others closed", _format(m.gain_margin_db),
+             _format(m.phase_margin_deg), _format(m.phase_crossover, 1),
+             _format(m.gain_crossover, 3), "-"] for drive, m in loops.single.items()]
+    disk = loops.disk
+    rows.append([f"all {len(loops.single)}", "disk, all at once",
+                 _format(disk.gain_margin_db), _format(disk.phase_margin_deg), "-",
+                 _format(disk.frequency, 3), _format(disk.alpha, 3)])
+    lines += _table(["loop", "margin", "GM dB", "PM deg", "w_pc rad/s", "w rad/s",
+                     "disk alpha"], rows)
+    return lines
+
+
+def render_requirements(requirements) -> list[str]:
+    """The requirement table: what each judges, our figure, the command's own figure where
+    it has one, and whether the chosen command or the physics sets it."""
+    rows = [[r.name + (f" ({r.where})" if r.where and r.where not in r.name else ""),
+             r.limit, f"{_format(r.value)} {r.unit}",
+             "-" if r.command is None else _format(r.command),
+             r.decided_by, "pass" if r.passed else "FAIL", _format(r.paper)]
+            for r in requirements]
+    lines = _table(["requirement", "limit", "ours", "command alone", "set by", "check",
+                    "paper"], rows)
+    lines.append("set by: command = the shaped command's own figure, reproduced by any drive "
+                 "that tracks it (see the tracking error); physics = decided by the model")
+    return lines
+
+
+def render_sensitivity(sensitivity) -> list[str]:
+    """The assumed values at each factor: which verdicts flip, per scenario."""
+    lines = [f"Sensitivity of the verdicts to the design file's assumed values "
+             f"({sensitivity.runs} runs, {sensitivity.wall_s:.0f} s): each value scaled, "
+             f"the verdicts that differ from the unscaled design's (a run that fails "
+             f"flips every verdict):"]
+    rows = []
+    for r in sensitivity.rows:
+        values = ", ".join(f"{name.split('.')[-1]} = {_number(value)}"
+                           for name, value in r.values.items())
+        if r.status != "ok":
+            flips = f"run failed: {r.error}"
+        elif r.flipped:
+            flips = ", ".join(f"{name} -> {'pass' if now else 'FAIL'}"
+                              for name, now in r.flipped.items())
+        else:
+            flips = "none"
+        rows.append([r.label, f"x{r.factor:g}", values, r.scenario, flips])
+    lines += _table(["assumed value", "factor", "values", "scenario", "verdicts that flip"],
+                    rows)
+    bounds = sorted({f"{r.label}: {r.bound}" for r in sensitivity.rows if r.bound})
+    if bounds:
+        lines.append("bounded by the design's validator: " + "; ".join(bounds))
+    lines.append("")
+    return lines
+
+
+def _number(value) -> str:
+    if isinstance(value, list):
+        return "[" + ", ".join(_number(v) for v in value) + "]"
+    return f"{value:.4g}"
+
+
 def render_case_study(study) -> str:
     """The main job's report as terminal text."""
     lines = [f"switchtwin case study: {study.design.name} ({study.design.source})", ""]
     m = study.margins
     if m is not None:
         lines.append(f"Stability margins of {m.drive}'s position loop, cams held at "
-                     f"{m.angle_deg:g} deg (inner loops closed, rail load included):")
+                     f"{m.angle_deg:g} deg, every drive powered (inner loops closed, rail "
+                     f"load included; each scenario's live loops are below):")
         rows = [["linearisation", _format(m.linear.gain_margin_db),
                  _format(m.linear.phase_crossover, 1), _format(m.linear.phase_margin_deg),
                  _format(m.linear.gain_crossover, 3)]]
@@ -157,10 +226,9 @@ def render_case_study(study) -> str:
                   f"  controller {report.run.controller}; "
                   f"{'PASS' if report.passed else 'FAIL'}: {report.outcome}",
                   f"  solver: {solver_summary(report.run)}"]
-        rows = [[r.name, r.limit, f"{_format(r.value)} {r.unit}", "pass" if r.passed else "FAIL",
-                 _format(r.paper)] for r in report.requirements]
-        lines += ["  " + line for line in _table(["requirement", "limit", "ours", "check",
-                                                  "paper"], rows)]
+        if report.loops is not None:
+            lines += ["  " + line for line in render_loops(report.loops)]
+        lines += ["  " + line for line in render_requirements(report.requirements)]
         peaks = ", ".join(f"{d} {v:.2f}" for d, v in report.metrics.peak_current.items())
         lines.append(f"  peak currents [A]: {peaks}")
         for quantity, ours, paper, note in report.comparisons:
@@ -192,6 +260,8 @@ def render_case_study(study) -> str:
                          f"feedforward supplies the move's speed, so the loops do not need "
                          f"large errors (and currents) to make it.")
         lines.append("")
+    if study.sensitivity is not None:
+        lines += render_sensitivity(study.sensitivity)
     verdict = "ALL REQUIREMENTS PASS" if study.passed else "SOME REQUIREMENTS FAIL"
     lines.append(f"{verdict} in: {', '.join(s.run.scenario.name for s in study.scenarios)}")
     return "\n".join(lines)
@@ -239,6 +309,15 @@ def case_study_to_dict(study) -> dict[str, Any]:
                    r.run.result.attrs.items() if key.startswith("solver_")},
         "passed": r.passed, "throw_completed": r.throw_completed, "outcome": r.outcome,
         "requirements": [dataclasses.asdict(q) for q in r.requirements],
+        "loops": None if r.loops is None else {
+            "angle_deg": math.degrees(r.loops.angle), "live": list(r.loops.drives),
+            "dead": list(r.loops.dead),
+            "dead_cam_angles_deg": [math.degrees(a) for a in r.loops.dead_angles],
+            "single": {d: dataclasses.asdict(m) for d, m in r.loops.single.items()},
+            "disk": dataclasses.asdict(r.loops.disk)},
+        "tracking_error_deg": [{"move": m.move.name, **{d: math.degrees(e) for d, e in
+                                                      m.tracking_error.items()}}
+                               for m in r.metrics.moves],
         "peak_current_A": r.metrics.peak_current,
         "lift_mm": {k: 1e3 * v for k, v in r.metrics.lift.items()},
         "throw_mm": {k: 1e3 * v for k, v in r.metrics.throw.items()},
@@ -249,6 +328,10 @@ def case_study_to_dict(study) -> dict[str, Any]:
     data["healthy_current_changes"] = [{"drive": d, "normal_A": n, "failure_A": f,
                                         "failure_brake_A": b}
                                        for d, n, f, b in healthy_current_changes(study)]
+    if study.sensitivity is not None:
+        data["sensitivity"] = {"wall_s": study.sensitivity.wall_s,
+                               "runs": study.sensitivity.runs,
+                               "rows": [dataclasses.asdict(r) for r in study.sensitivity.rows]}
     data["controllers"] = [{"name": r.name, "rise_time_s": r.rise_time,
                             "settling_time_s": r.settling_time, "peak_current_B1M1_A":
                             r.peak_current, "paper": r.paper} for r in study.controllers]
