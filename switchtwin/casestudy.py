@@ -10,6 +10,8 @@ bundled paper_tables.toml.  Rendering lives in :mod:`switchtwin.report`.
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -112,9 +114,10 @@ def _relative(ours: float, paper: float) -> float:
     return (ours - paper) / paper
 
 
-TIMING_NOTE = ("the paper gives no gains: our settling is set mostly by the command shaping "
-               "we chose ({duration:g} s sigmoid) and the speed feedforward that removes the "
-               "tracking lag; the paper's loop, without feedforward, trails its command")
+TIMING_NOTE = ("the paper gives no gains: our settling is that of the command shaping we "
+               "chose ({duration:g} s sigmoid), which alone settles in {command:.2f} s, since "
+               "the drives track it to {tracking:.2f} deg at worst (speed feedforward removes "
+               "the tracking lag); the paper's loop, without feedforward, trails its command")
 FAILURE_NOTE = ("a failed drive here resists only by gearhead friction (and, in the brake run, "
                 "a holding brake that the slot forces can overcome): the slot drags its cam "
                 "along as a strut, so the healthy motors carry little extra (MODEL.md); the "
@@ -169,7 +172,12 @@ def _comparisons(scenario: Scenario, metrics: ThrowMetrics, duration: float,
         settling = max(s.settling_time for s in metrics.step.values())
         note = ""
         if abs(_relative(settling, paper.settling)) > EXPLAIN_ABOVE:
-            note = TIMING_NOTE.format(duration=duration)
+            first = metrics.moves[0] if metrics.moves else None
+            note = TIMING_NOTE.format(
+                duration=duration,
+                command=first.command.settling_time if first else math.nan,
+                tracking=math.degrees(max(first.tracking_error.values(), default=math.nan))
+                if first else math.nan)
             if scenario.faults:
                 note += "; and " + FAILURE_NOTE
         rows.append(("settling time [s]", settling, paper.settling, note))
