@@ -69,7 +69,8 @@ def fault_campaign(design: Design, fault_times: int = 100, perturbed: int = 100,
                    seed: int = 0, spread: float = 0.1) -> list[Case]:
     """Single-motor and single-bearer power losses at ``fault_times`` times across the
     throw, and ``perturbed`` fault-free runs with motor and contact parameters scaled by
-    factors uniform in [1 - spread, 1 + spread]."""
+    factors uniform in [1 - spread, 1 + spread] (a design with one motor constant keeps
+    K_b = K_T: the one constant is scaled)."""
     fault_times = require_int_range("campaign.fault_times", fault_times, 1, 100_000)
     perturbed = require_int_range("campaign.perturbed", perturbed, 0, 100_000)
     require_int_range("campaign.seed", seed, 0, 2**32 - 1)
@@ -87,9 +88,12 @@ def fault_campaign(design: Design, fault_times: int = 100, perturbed: int = 100,
     rng = np.random.default_rng(seed)
     for k in range(perturbed):
         factor = rng.uniform(1 - spread, 1 + spread, 6)
+        # One motor constant (K_b = K_T) is perturbed as one: the back-EMF factor is drawn
+        # (the same factors as the paper's pair get) but not used.
+        back_emf = factor[1] if design.motor_constants == "consistent" else factor[2]
         drive = dataclasses.replace(design.drive, resistance=design.drive.resistance * factor[0],
                                     torque_constant=design.drive.torque_constant * factor[1],
-                                    back_emf_constant=design.drive.back_emf_constant * factor[2],
+                                    back_emf_constant=design.drive.back_emf_constant * back_emf,
                                     cam_damping=design.drive.cam_damping * factor[3])
         contact = dataclasses.replace(
             design.contact, stiffness_vertical=design.contact.stiffness_vertical * factor[4],

@@ -35,6 +35,12 @@ BUNDLED = {"repoint": "repoint.toml", "long-stub": "long-stub.toml",
            "repoint-single-drive": "repoint-single-drive.toml"}
 #: Contact laws a design may name.
 CONTACT_LAWS = ("pin-in-slot", "paper")
+#: How a design gives its motors' constants (``[drive] motor_constants``): "consistent",
+#: one constant K = K_T [N m/A] = K_b [V s/rad] (an ideal DC motor in SI: the power K_T i
+#: omega_M it converts to shaft power equals the power K_b omega_M i it draws from the
+#: circuit); "paper", the paper's printed pair, K_T and K_b apart (not energy-consistent:
+#: the motor makes (K_T - K_b) i omega_M from nowhere).
+MOTOR_CONSTANTS = ("consistent", "paper")
 #: Rail bases a design may name.
 RAIL_BASES = ("reduced", "full")
 #: Largest number of bearers and of rails a design may have.
@@ -128,7 +134,10 @@ class ControllerDesign:
 
 @dataclass(frozen=True)
 class Design:
-    """A validated switch design in SI units."""
+    """A validated switch design in SI units.
+
+    ``motor_constants``: "consistent" (each drive's K_b equals its K_T) or "paper" (K_T and
+    K_b as given apart): :data:`MOTOR_CONSTANTS`."""
 
     name: str
     rail: RailDesign
@@ -145,6 +154,7 @@ class Design:
     source: str
     rails: tuple[RailSpec, ...] = ()
     drives: tuple[DriveSpec, ...] = ()
+    motor_constants: str = "consistent"
 
     def __post_init__(self) -> None:
         if not self.rails:
@@ -352,8 +362,11 @@ _POSITIVE_DRIVE = {"resistance", "inductance", "torque_constant", "back_emf_cons
 
 
 def _drives(entries: Any, bearers: tuple[Bearer, ...], shared: DriveParameters,
-            cam_clearance: float) -> tuple[DriveSpec, ...]:
-    """The [[drives]] list (default: one drive per bearer and rail it acts on)."""
+            cam_clearance: float, motor_constants: str = "consistent"
+            ) -> tuple[DriveSpec, ...]:
+    """The [[drives]] list (default: one drive per bearer and rail it acts on).  With
+    consistent motor constants a drive's own torque constant is its back-EMF constant too,
+    and a back-EMF constant of its own is refused."""
     if entries is None:
         drives = default_drives(bearers)
     else:
@@ -390,10 +403,14 @@ def _drives(entries: Any, bearers: tuple[Bearer, ...], shared: DriveParameters,
             for key in [k for k in table.data if k not in table.used]:
                 if key not in _DRIVE_KEYS:
                     continue
+                if key == "back_emf_V_s_per_rad" and motor_constants == "consistent":
+                    raise InputError(table.field(key), table.data[key], _CONSISTENT_BACK_EMF)
                 attribute, factor, unit = _DRIVE_KEYS[key]
                 value = (table.positive(key, unit) if attribute in _POSITIVE_DRIVE
                          else table.nonnegative(key, unit))
                 overrides.append((attribute, value * factor))
+                if attribute == "torque_constant" and motor_constants == "consistent":
+                    overrides.append(("back_emf_constant", value * factor))
             table.finish()
             specs.append(DriveSpec(name, bearer_name, rail, tuple(overrides), lateral,
                                    vertical))
@@ -413,12 +430,28 @@ def _drives(entries: Any, bearers: tuple[Bearer, ...], shared: DriveParameters,
     return drives
 
 
-def _drive(table: Table, supply: Table) -> tuple[DriveParameters, bool]:
+_CONSISTENT_BACK_EMF = ('not given with motor_constants = "consistent" (one motor constant: '
+                        'K_b = K_T = torque_constant_Nm_per_A); motor_constants = "paper" '
+                        'takes a back-EMF constant apart')
+
+
+def _drive(table: Table, supply: Table) -> tuple[DriveParameters, bool, str]:
+    """The shared ``[drive]`` (with the supply limit), its brake flag and its
+    :data:`MOTOR_CONSTANTS` choice."""
+    motor_constants = table.choice("motor_constants", MOTOR_CONSTANTS)
+    torque_constant = table.positive("torque_constant_Nm_per_A", "N m/A")
+    if motor_constants == "paper":
+        back_emf = table.positive("back_emf_V_s_per_rad", "V s/rad")
+    elif "back_emf_V_s_per_rad" in table.data:
+        raise InputError(table.field("back_emf_V_s_per_rad"),
+                         table.data["back_emf_V_s_per_rad"], _CONSISTENT_BACK_EMF)
+    else:
+        back_emf = torque_constant
     parameters = DriveParameters(
         resistance=table.positive("resistance_ohm", "ohm"),
         inductance=table.positive("inductance_mH", "mH") * MH,
-        torque_constant=table.positive("torque_constant_Nm_per_A", "N m/A"),
-        back_emf_constant=table.positive("back_emf_V_s_per_rad", "V s/rad"),
+        torque_constant=torque_constant,
+        back_emf_constant=back_emf,
         motor_inertia=table.positive("motor_inertia_kg_cm2", "kg cm^2") * KG_CM2,
         gearhead_inertia=table.nonnegative("gearhead_inertia_kg_cm2", "kg cm^2") * KG_CM2,
         motor_damping=table.nonnegative("motor_damping_Nm_s_per_rad", "N m s/rad"),
@@ -435,7 +468,7 @@ def _drive(table: Table, supply: Table) -> tuple[DriveParameters, bool]:
     brake = table.boolean("brake")
     table.finish()
     supply.finish()
-    return parameters, brake
+    return parameters, brake, motor_constants
 
 
 def _contact(table: Table) -> PinInSlot | PaperLaw:
@@ -509,7 +542,7 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
     cam = top.table("cam")
     cam_clearance = cam.nonnegative("clearance_mm", "mm") * MM
     cam.finish()
-    drive, brake = _drive(top.table("drive"), top.table("supply"))
+    drive, brake, motor_constants = _drive(top.table("drive"), top.table("supply"))
     drive_entries = top.take("drives") if "drives" in top.data else None
     contact = _contact(top.table("contact"))
     deck_table = top.table("deck")
@@ -533,10 +566,10 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
             raise InputError("cam.clearance_mm", cam_clearance / MM,
                              f"smaller than every cam radius (bearers[{index}] has "
                              f"{bearer.cam_radius / MM:g} mm)")
-    drives = _drives(drive_entries, bearers, drive, cam_clearance)
+    drives = _drives(drive_entries, bearers, drive, cam_clearance, motor_constants)
     return Design(name, rail, bearers, cam_clearance, drive, brake, contact, deck, hopper,
                   ModelOptions(basis, low_modes), controllers, default_controller, source,
-                  rails, drives)
+                  rails, drives, motor_constants)
 
 
 def load_design(name_or_path: str | Path = "repoint") -> Design:

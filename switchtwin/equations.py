@@ -357,7 +357,7 @@ def forces(x, sw, work):
 # -- drive units --------------------------------------------------------------------------------
 @njit(cache=True, error_model="numpy", inline="always")
 def drift_multiplier(t, drifts, d, parameter):
-    """Product of the drift multipliers on drive ``d``'s parameter (0: R, 1: K_T)."""
+    """Product of the drift multipliers on drive ``d``'s parameter (0: R, 1: K_T, 2: K_b)."""
     factor = 1.0
     for m in range(drifts.shape[0]):
         if int(drifts[m, 0]) == d and int(drifts[m, 1]) == parameter:
@@ -380,10 +380,11 @@ def unit_rates(t, d, s, load_torque, sw_cascade, drive_par, gain_par, mode, drif
     jammed = mode[d, JAMMED_] > 0.5
     frozen = mode[d, FROZEN_]
     want_jac = jd >= 0
-    resistance, torque_constant = drive_par[d, R_], drive_par[d, KT_]
+    resistance, torque_constant, back_emf = drive_par[d, R_], drive_par[d, KT_], drive_par[d, KB_]
     if drifts.shape[0]:
         resistance *= drift_multiplier(t, drifts, d, 0)
         torque_constant *= drift_multiplier(t, drifts, d, 1)
+        back_emf *= drift_multiplier(t, drifts, d, 2)
     # The controller: the compiled cascade, or a voltage from outside.
     gv = cascade_jac
     demand = inputs[d, IN_VOLTAGE]
@@ -407,7 +408,7 @@ def unit_rates(t, d, s, load_torque, sw_cascade, drive_par, gain_par, mode, drif
     voltage = 0.0
     if powered:
         voltage = min(max(demand, -drive_par[d, VMAX_]), drive_par[d, VMAX_])
-    v = drive_part.rates(resistance, drive_par[d, L_], torque_constant, drive_par[d, KB_], drive_par[d, J_], drive_par[d, BM_], drive_par[d, N_],
+    v = drive_part.rates(resistance, drive_par[d, L_], torque_constant, back_emf, drive_par[d, J_], drive_par[d, BM_], drive_par[d, N_],
                          drive_par[d, KGH_], drive_par[d, JC_], drive_par[d, BC_], drive_par[d, TC_], drive_par[d, TB_], drive_par[d, WEPS_], s[U_I], s[U_TM],
                          s[U_WM], s[U_TC], s[U_WC], voltage, load_torque, powered, brake,
                          jammed)

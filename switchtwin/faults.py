@@ -146,7 +146,11 @@ class SensorFreeze(_SingleDriveFault):
 @dataclass(frozen=True)
 class ParameterDrift:
     """A motor's resistance or torque constant drifts from ``time`` [s]: linearly to
-    ``factor`` x nominal over ``duration`` [s] (0: a step), then held."""
+    ``factor`` x nominal over ``duration`` [s] (0: a step), then held.
+
+    The torque constant of a motor with one motor constant (K_b = K_T, energy-consistent)
+    is its back-EMF constant too: both drift together, so the motor stays consistent (a
+    weakened magnet lowers both).  With the paper's pair (K_b != K_T) K_T drifts alone."""
 
     drive: str
     parameter: str
@@ -163,10 +167,15 @@ class ParameterDrift:
 
     def event(self, system: SwitchSystem) -> ScheduledEvent:
         index = int(_drive_indices(system, (self.drive,))[0])
-        drift = Drift(index, self.parameter, self.time, self.factor, self.duration)
+        drifts = [Drift(index, self.parameter, self.time, self.factor, self.duration)]
+        parameters = system.assembly.units[index].parameters
+        if (self.parameter == "torque_constant"
+                and parameters.back_emf_constant == parameters.torque_constant):
+            drifts.append(Drift(index, "back_emf_constant", self.time, self.factor,
+                                self.duration))
 
         def apply(mode: DriveMode, x: NDArray) -> tuple[DriveMode, NDArray]:
-            return replace(mode, drifts=(*mode.drifts, drift)), x
+            return replace(mode, drifts=(*mode.drifts, *drifts)), x
 
         return ScheduledEvent(self.time, apply, f"{self.parameter} drift {self.drive}")
 

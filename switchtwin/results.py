@@ -11,6 +11,10 @@ unit and meaning in attributes and are indexed by labelled dimensions:
   stretch and force (NaN without a hopper);
 - ``profile_time`` and ``x``: rail deflection profiles at chosen times.
 
+A run's energy ledger (:mod:`switchtwin.energy`: supply, losses, changes of stored
+energy and the closure residual, per drive, rail and link, in J) is
+:meth:`Result.energy`.
+
 Values are SI.  ``to_csv`` writes one flat column per signal with the unit in
 its header; ``to_netcdf`` the labelled dataset; ``to_mat`` a MATLAB file.
 """
@@ -72,6 +76,7 @@ class Result:
         self._labels: dict[str, list[str]] = {}
         self._time: NDArray | None = None
         self._attrs: dict[str, Any] = {}
+        self._energy: Callable[[], Any] | None = None
 
     @classmethod
     def from_arrays(cls, time: NDArray, labels: dict[str, list[str]],
@@ -84,7 +89,23 @@ class Result:
         result._dataset, result._builder = None, builder
         result._arrays, result._labels, result._time = arrays, labels, time
         result._attrs = dict(attrs)
+        result._energy = None
         return result
+
+    def attach_energy(self, source: Callable[[], Any]) -> None:
+        """Give the result its run's energy samples: ``source()`` returns the
+        :class:`switchtwin.energy.EnergySamples` (made on first use)."""
+        self._energy = source
+
+    def energy(self, start: float | None = None, end: float | None = None):
+        """The energy ledger (:class:`switchtwin.energy.EnergyLedger`: J per line and
+        part, totals, the closure residual) over [``start``, ``end``] [s], default the
+        whole run.  Only a result made by a run has one (not one read from a file)."""
+        if self._energy is None:
+            raise InputError("result.energy", "<no run>",
+                             "a result made by a run (switchtwin.simulate); the ledger needs "
+                             "the run's states, which a file does not keep")
+        return self._energy().ledger(start, end)
 
     @property
     def dataset(self) -> xr.Dataset:

@@ -16,6 +16,7 @@ import xarray as xr
 from numpy.typing import NDArray
 
 from switchtwin.design import Design
+from switchtwin.energy import energy_source
 from switchtwin.errors import InputError, SwitchtwinError, require_positive
 from switchtwin.fast import FastPath, FastSettings, unsupported_reason
 from switchtwin.faults import Fault
@@ -149,6 +150,7 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
         "rail_modes": int(sum(body.modal.n_modes for body in system.assembly.bodies)
                           // len(system.assembly.bodies)),
         "contact_law": design.contact.name, "brake": int(design.brake),
+        "motor_constants": design.motor_constants,
         "faults": "; ".join(f.describe() for f in faults) or "none",
         "segments": "; ".join(f"{s.label} [{s.start:g}, {s.end:g}] s"
                               for s in trajectory.segments if s.label != "controller sample"),
@@ -167,8 +169,10 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
     arrays = {**{name: (("time", "drive"), values) for name, values in per_drive.items()},
               **{name: (("time", "rail", "bearer"), values) for name, values in per_node.items()},
               **{name: (("time", "bearer"), values) for name, values in per_bearer.items()}}
-    return Result.from_arrays(trajectory.time, {"drive": drives, "bearer": bearers,
-                                                "rail": rails}, arrays, attributes, build)
+    result = Result.from_arrays(trajectory.time, {"drive": drives, "bearer": bearers,
+                                                  "rail": rails}, arrays, attributes, build)
+    result.attach_energy(energy_source(system, trajectory, outputs["voltage"]))
+    return result
 
 
 def _hopper_stretch(system: SwitchSystem, contact) -> tuple[NDArray, NDArray]:

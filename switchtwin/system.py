@@ -91,7 +91,7 @@ class Drift:
     between ``start`` and ``start + duration`` [s] (then held)."""
 
     drive: int
-    parameter: str          # "resistance" or "torque_constant"
+    parameter: str          # "resistance", "torque_constant" or "back_emf_constant"
     start: float
     factor: float
     duration: float
@@ -103,7 +103,7 @@ class Drift:
 
 
 #: Codes of the drifting parameters in the compiled equations.
-DRIFT_CODES = {"resistance": 0.0, "torque_constant": 1.0}
+DRIFT_CODES = {"resistance": 0.0, "torque_constant": 1.0, "back_emf_constant": 2.0}
 
 
 @dataclass(frozen=True)

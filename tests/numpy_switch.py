@@ -135,12 +135,15 @@ def numpy_rhs(system: SwitchSystem, t: float, x: np.ndarray, mode: DriveMode) ->
         i, theta_m, omega_m, theta_c, omega_c, int_p, int_w, int_i = x[s]
         powered = bool(mode.powered[d])
         resistance, torque_constant = p.resistance, p.torque_constant
+        back_emf = p.back_emf_constant
         for drift in mode.drifts:
             if drift.drive == d:
                 if drift.parameter == "resistance":
                     resistance *= drift.multiplier(t)
-                else:
+                elif drift.parameter == "torque_constant":
                     torque_constant *= drift.multiplier(t)
+                else:
+                    back_emf *= drift.multiplier(t)
         reading = theta_c if np.isnan(mode.frozen_angle[d]) else mode.frozen_angle[d]
         current = i if powered else 0.0
         reference, rate_p = pi(angle_cmd - reading, int_p, g.position_kp, g.position_ki,
@@ -156,7 +159,7 @@ def numpy_rhs(system: SwitchSystem, t: float, x: np.ndarray, mode: DriveMode) ->
         friction = level * np.tanh(omega_m / p.friction_speed)
         rates = np.zeros(8)
         if powered:
-            rates[0] = (voltage - resistance * i - p.back_emf_constant * omega_m) / p.inductance
+            rates[0] = (voltage - resistance * i - back_emf * omega_m) / p.inductance
             rates[5:] = rate_p, rate_w, rate_i
         rates[1] = omega_m
         rates[2] = (torque_constant * current - p.rotor_damping * omega_m - t_go / p.gear_ratio

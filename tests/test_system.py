@@ -186,10 +186,11 @@ def test_power_balance_of_the_drives(consistent_motor) -> None:
     K_T i w of mechanical power: the balance then needs the term (K_T - K_b) i w,
     shown separately.
     """
+    assert DESIGN.drive.back_emf_constant == DESIGN.drive.torque_constant   # the default
     design = DESIGN
-    if consistent_motor:
-        design = dataclasses.replace(DESIGN, drive=dataclasses.replace(
-            DESIGN.drive, back_emf_constant=DESIGN.drive.torque_constant))
+    if not consistent_motor:                    # the paper's printed pair
+        design = dataclasses.replace(DESIGN, motor_constants="paper", drive=dataclasses.replace(
+            DESIGN.drive, back_emf_constant=0.441))
     result = simulate(design, LOOP, 1.2, settings=SolverSettings(rtol=1e-7, output_step=2e-4))
     p = design.drive
     t = result.time

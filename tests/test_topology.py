@@ -65,8 +65,8 @@ def random_design(seed: int) -> dict:
             for key in SPREAD:
                 drive[key] = float(data["drive"][key] * rng.uniform(0.7, 1.3))
             factor = rng.uniform(0.7, 1.3)
+            # One motor constant (the design's default): K_b follows K_T.
             drive["torque_constant_Nm_per_A"] = data["drive"]["torque_constant_Nm_per_A"] * factor
-            drive["back_emf_V_s_per_rad"] = data["drive"]["back_emf_V_s_per_rad"] * factor
             drives.append(drive)
     data["bearers"], data["drives"] = bearers, drives
     data["name"] = f"random topology {seed}"

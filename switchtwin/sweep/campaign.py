@@ -3,8 +3,8 @@ run by the sweep engine (Dask, Parquet parts, resumable, progress).
 
 Every single-motor and single-bearer power loss at ``fault_times`` times across the
 forward throw (the ``normal`` scenario cut to its first move, 4 s), and ``perturbed``
-fault-free runs with the drive's resistance, torque constant, back-EMF constant and
-cam damping and the contact's vertical and lateral stiffnesses scaled by factors
+fault-free runs with the drive's resistance, torque constant, back-EMF constant (a
+design with one motor constant scales it as one: K_b = K_T) and cam damping and the contact's vertical and lateral stiffnesses scaled by factors
 uniform in [1 - spread, 1 + spread] (the same generator and order as the batch, so the
 same factors).  Each point's ``run`` input is the batch's label (``B1M1@1.000s``,
 ``perturbed-0``).
@@ -26,6 +26,9 @@ from switchtwin.sweep.spec import Point, ScenarioData, read_design_data, read_sc
 PERTURBED = ("drive.resistance_ohm", "drive.torque_constant_Nm_per_A",
              "drive.back_emf_V_s_per_rad", "drive.cam_damping_Nm_s_per_rad",
              "contact.stiffness_vertical_N_per_mm", "contact.stiffness_lateral_N_per_mm")
+#: Of those, the values a design with one motor constant (``motor_constants =
+#: "consistent"``) does not have: its torque constant is its back-EMF constant.
+CONSISTENT_SKIPPED = ("drive.back_emf_V_s_per_rad",)
 
 
 def forward_throw_document(duration: float = 4.0) -> dict[str, Any]:
@@ -72,6 +75,8 @@ def campaign_points(design_name: str = "repoint", fault_times: int = 100,
         inputs: dict[str, Any] = {"run": f"perturbed-{k}"}
         for name, scale in zip(PERTURBED, factor, strict=True):
             table, key = name.split(".")
+            if key not in edited[table] and name in CONSISTENT_SKIPPED:
+                continue        # one motor constant: K_b follows K_T (the factor is unused)
             edited[table][key] = float(edited[table][key] * scale)
             inputs[name] = edited[table][key]
         points.append(Point(len(points), inputs, edited, source,
