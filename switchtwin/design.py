@@ -430,9 +430,9 @@ def _drives(entries: Any, bearers: tuple[Bearer, ...], shared: DriveParameters,
     return drives
 
 
-_CONSISTENT_BACK_EMF = ('not given with motor_constants = "consistent" (one motor constant: '
-                        'K_b = K_T = torque_constant_Nm_per_A); motor_constants = "paper" '
-                        'takes a back-EMF constant apart')
+_CONSISTENT_BACK_EMF = ('absent with motor_constants = "consistent" (one motor constant: '
+                        'K_b = K_T = torque_constant_Nm_per_A); set motor_constants = "paper" '
+                        'to give K_b apart')
 
 
 def _drive(table: Table, supply: Table) -> tuple[DriveParameters, bool, str]:

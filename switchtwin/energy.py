@@ -59,7 +59,7 @@ from switchtwin.errors import InputError
 from switchtwin.parts import drive as drive_part
 from switchtwin.parts.drive import BC_, BM_, JC_, J_, KB_, KGH_, KT_, L_, N_, R_, TB_, TC_, WEPS_
 
-#: Largest residual of a closing ledger, as a fraction of the supplied energy.
+#: Largest residual of a closing ledger, as a fraction of the energy drawn from the supply.
 CLOSURE = 0.005
 
 #: Kinds of line: energy given to the switch, lost (dissipated, or absorbed by a part that
@@ -216,12 +216,15 @@ class EnergyLedger:
     ``values``: J, dims (term, part): parts are the drives, the rails, "decks" and
     "hoppers"; NaN where a line is not kept for a part.  Sources and losses are positive
     as given and as lost, stored lines are the change over the window, transfers positive
-    the way :class:`Term` says.  ``motor_constants``: "consistent" or "paper" (the
+    the way :class:`Term` says.  ``drawn``: the energy drawn from the supply [J], the
+    integral of V i where it is positive, drive by drive (the supply line is net of what
+    a back-driven motor returns).  ``motor_constants``: "consistent" or "paper" (the
     design's)."""
 
     start: float
     end: float
     values: xr.DataArray
+    drawn: float = math.nan
     motor_constants: str = "consistent"
     terms: tuple[Term, ...] = field(default=TERMS, repr=False)
 
@@ -262,9 +265,15 @@ class EnergyLedger:
         return value
 
     @property
+    def returned(self) -> float:
+        """Energy back-driven motors return to the supply [J] (drawn minus net supply)."""
+        return self.drawn - self.supplied
+
+    @property
     def relative_residual(self) -> float:
-        """The residual as a fraction of the supplied energy (NaN if nothing is supplied)."""
-        return self.residual / self.supplied if self.supplied > 0.0 else math.nan
+        """The residual as a fraction of the energy drawn from the supply (NaN if none is
+        drawn)."""
+        return self.residual / self.drawn if self.drawn > 0.0 else math.nan
 
     @property
     def energy_consistent(self) -> bool:
@@ -281,8 +290,10 @@ class EnergyLedger:
         return {"start_s": self.start, "end_s": self.end, "units": "J",
                 "motor_constants": self.motor_constants,
                 "energy_consistent": self.energy_consistent,
-                "supplied_J": self.supplied, "made_by_motor_constants_J": self.made,
-                "residual_J": self.residual, "relative_residual": self.relative_residual,
+                "supplied_J": self.supplied, "drawn_J": self.drawn,
+                "returned_J": self.returned, "made_by_motor_constants_J": self.made,
+                "residual_J": self.residual,
+                "relative_residual": self.relative_residual,
                 "closes": self.closes(), "closure_tolerance": CLOSURE,
                 "totals": {t.name: self.total(t.name) for t in self.terms},
                 "parts": {p: self.part(p) for p in parts},
@@ -344,6 +355,7 @@ class EnergySamples:
             return np.tensordot(np.diff(time), 0.5 * (power[1:] + power[:-1]), axes=(0, 0))
 
         drive_power = integral(self.drive_power[rows])          # (D, N_DRIVE_POWERS)
+        drawn = float(integral(np.maximum(self.drive_power[rows, :, P_SUPPLY], 0.0)).sum())
         drive_energy = self.drive_energy[rows]
         con_power = integral(self.con_power[rows])              # (C, 2)
         rail_power = integral(self.rail_power[rows])            # (R, 2)
@@ -386,7 +398,23 @@ class EnergySamples:
         array = xr.DataArray(values, dims=("term", "part"),
                              coords={"term": [t.name for t in TERMS], "part": parts},
                              attrs={"units": "J", "long_name": "energy ledger"})
-        return EnergyLedger(float(time[0]), float(time[-1]), array, self.motor_constants)
+        return EnergyLedger(float(time[0]), float(time[-1]), array, drawn, self.motor_constants)
+
+
+def command_windows(commands: tuple[tuple[float, float], ...], end: float,
+                    initial: float = 0.0) -> list[tuple[str, float, float]]:
+    """Each move of a scenario, from its command (time [s], angle [rad]) to the next
+    command or ``end`` [s]: (label "0 -> 180 deg", start, end).  A throw's ledger is the
+    ledger over its window (what a switch owner pays for a throw is its supply line)."""
+    windows = []
+    previous = initial
+    for k, (moment, angle) in enumerate(commands):
+        stop = commands[k + 1][0] if k + 1 < len(commands) else end
+        if stop > moment:
+            windows.append((f"{math.degrees(previous):g} -> {math.degrees(angle):g} deg",
+                            float(moment), float(stop)))
+        previous = angle
+    return windows
 
 
 def energy_source(system, trajectory, voltage: NDArray) -> Callable[[], EnergySamples]:

@@ -163,6 +163,7 @@ def render_case_study(study) -> str:
                                                   "paper"], rows)]
         peaks = ", ".join(f"{d} {v:.2f}" for d, v in report.metrics.peak_current.items())
         lines.append(f"  peak currents [A]: {peaks}")
+        lines += render_energy(report.run)
         for quantity, ours, paper, note in report.comparisons:
             difference = "" if paper is None else f" ({100 * (ours - paper) / paper:+.0f} %)"
             lines.append(f"  vs paper: {quantity}: ours {ours:.2f}, paper {_format(paper)}"
@@ -195,6 +196,87 @@ def render_case_study(study) -> str:
     verdict = "ALL REQUIREMENTS PASS" if study.passed else "SOME REQUIREMENTS FAIL"
     lines.append(f"{verdict} in: {', '.join(s.run.scenario.name for s in study.scenarios)}")
     return "\n".join(lines)
+
+
+def energy_ledgers(run) -> tuple[Any, list[tuple[str, Any]]]:
+    """A run's energy ledger over the whole run, and over each move (label, ledger)."""
+    from switchtwin.energy import command_windows
+
+    result = run.result
+    whole = result.energy()
+    moves = [(label, result.energy(start, end)) for label, start, end in
+             command_windows(run.scenario.commands, float(result.time[-1]))]
+    return whole, moves
+
+
+def _motor_constants_line(run, ledger) -> str:
+    p = run.design.drive
+    if ledger.energy_consistent:
+        return (f"  motors: one motor constant, K_T = K_b = {p.torque_constant:g} N m/A "
+                f"(energy-consistent)")
+    share = 100 * ledger.made / ledger.supplied if ledger.supplied > 0 else math.nan
+    return (f"  motors: the paper's pair K_T = {p.torque_constant:g} N m/A, K_b = "
+            f"{p.back_emf_constant:g} V s/rad: NOT ENERGY-CONSISTENT, the mismatch makes "
+            f"{ledger.made:.2f} J from nowhere ({share:.1f} % of the supplied energy)")
+
+
+def render_energy(run) -> list[str]:
+    """A run's energy ledger as report lines: J per line, per drive, rails, decks and
+    hoppers, the total, the closure residual, and the supply of each move."""
+    from switchtwin.energy import CLOSURE, LOSS, SOURCE, STORED, TERMS
+
+    whole, moves = energy_ledgers(run)
+    values = whole.values
+    drives = list(run.result.drives)
+    rails = [str(p) for p in values["part"].to_numpy() if str(p) not in drives
+             and p not in ("decks", "hoppers")]
+    columns = [*drives, "rails", "links"]
+    groups = [[d] for d in drives] + [rails, ["decks", "hoppers"]]
+    prefix = {SOURCE: "+", LOSS: "-", STORED: "-d "}
+    rows = []
+    for term in TERMS:
+        line = values.sel(term=term.name).to_numpy()
+        cells = []
+        for group in groups:
+            picked = values.sel(term=term.name, part=group).to_numpy()
+            cells.append("" if np.all(np.isnan(picked)) else f"{np.nansum(picked):.2f}")
+        total = whole.total(term.name)
+        if np.nanmax(np.abs(line)) < 5e-4 and term.name not in ("supply",
+                                                                  "motor_constant_mismatch"):
+            continue
+        label = f"{prefix.get(term.kind, '  ')}{term.name}"
+        if term.kind not in (SOURCE, LOSS, STORED):
+            label = f"({term.name}, transfer)"
+            total_text = ""
+        else:
+            total_text = f"{total:.2f}"
+        rows.append([label, *cells, total_text])
+    residual = whole.residual
+    rows.append(["= residual", *([""] * len(columns)), f"{residual:.3f}"])
+    state = "closes" if whole.closes() else "DOES NOT CLOSE"
+    lines = [f"  energy ledger [J], {whole.start:g}-{whole.end:g} s (+ given, - lost, -d "
+             f"stored change): {whole.drawn:.1f} J drawn from the supply, "
+             f"{whole.returned:.1f} J returned by back-driven motors; residual "
+             f"{residual:+.3f} J = {100 * whole.relative_residual:+.3f} % of the energy drawn, "
+             f"{state} within {100 * CLOSURE:g} %"]
+    lines += ["    " + line for line in _table(["line", *columns, "total"], rows)]
+    lines.append(_motor_constants_line(run, whole))
+    if moves:
+        lines.append("  per move, drawn / net supply [J]: " + "; ".join(
+            f"{label} ({ledger.start:g}-{ledger.end:g} s) {ledger.drawn:.1f} / "
+            f"{ledger.supplied:.1f} (residual {100 * ledger.relative_residual:+.2f} %)"
+            for label, ledger in moves))
+    return lines
+
+
+def energy_to_dict(run) -> dict[str, Any]:
+    """A run's ledger (whole run and each move) as plain data."""
+    whole, moves = energy_ledgers(run)
+    data = whole.to_dict()
+    data["moves"] = [{"move": label, **ledger.to_dict()} for label, ledger in moves]
+    for move in data["moves"]:
+        move.pop("descriptions")
+    return data
 
 
 def solver_summary(run) -> str:
@@ -245,6 +327,7 @@ def case_study_to_dict(study) -> dict[str, Any]:
         "step": {k: dataclasses.asdict(v) for k, v in r.metrics.step.items()},
         "paper_comparison": [{"quantity": q, "ours": o, "paper": p, "why": n}
                              for q, o, p, n in r.comparisons],
+        "energy": energy_to_dict(r.run),
     } for r in runs]
     data["healthy_current_changes"] = [{"drive": d, "normal_A": n, "failure_A": f,
                                         "failure_brake_A": b}

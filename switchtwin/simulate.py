@@ -26,6 +26,18 @@ from switchtwin.system import Controller, SwitchSystem
 
 #: The integration paths: the compiled fast path, and the reference (SciPy, error-controlled).
 PATHS = ("fast", "reference")
+#: Fast-path tolerances at which a run's energy ledger closes within 0.5 % of the energy
+#: drawn from the supply (:mod:`switchtwin.energy`), for :class:`FastSettings`.  The
+#: ledger's residual is the integrator's energy error and follows its absolute tolerance.
+#: Measured (residual / energy drawn, whole run; normal / single-bearer / bearer1-fails,
+#: 2-ms samples): the fast path's defaults (atol_scale 50, rate_factor 10) -0.10 / +0.63 /
+#: +0.25 % (single-bearer's return move +0.82 %); rate_factor 1: -0.09 / +0.24 / +0.14 %;
+#: these (atol_scale 20, rate_factor 1): -0.016 / +0.090 / +0.043 %, every move within
+#: 0.11 %, for 1.2 / 2.3 / 2.0x the defaults' steps (861 / 9435 / 6784 against 701 / 4180 /
+#: 3396); atol_scale 10: -0.012 / +0.048 / +0.021 % for 1.4 / 3.0 / 2.8x.  The reference
+#: path (Radau, rtol 1e-5) closes to 0.002 %.  Sampling at 0.5 ms instead of 2 ms changes
+#: none of these by more than 0.002 % (the quadrature is not what is left).
+LEDGER_TOLERANCES = {"atol_scale": 20.0, "rate_factor": 1.0}
 
 
 @dataclass(frozen=True)
