@@ -1,0 +1,283 @@
+"""The energy ledger against independent truths: closure (the model's equations balance
+exactly, so what is left is the integrator's error), the motor constants' mismatch
+against (K_T - K_b) integral of i omega_M from the result's own signals, an open-circuit
+cut against L i^2 / 2, and a free drive at a constant voltage against its closed form
+(:func:`switchtwin.parts.drive.free_steady_state`).  Also the design's motor-constant
+option and its consistency under drifts and perturbations."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+
+import numpy as np
+import pytest
+
+from switchtwin.batch import fault_campaign
+from switchtwin.casestudy import report_scenario
+from switchtwin.design import load_design, parse_design
+from switchtwin.energy import CLOSURE, EnergySamples, command_windows
+from switchtwin.errors import InputError
+from switchtwin.fast import FastSettings
+from switchtwin.faults import ParameterDrift
+from switchtwin.parts.drive import free_steady_state
+from switchtwin.parts.drive import rates as drive_rates
+from switchtwin.report import render_energy
+from switchtwin.scenarios import BUNDLED, load_scenario, run_scenario
+from switchtwin.simulate import LEDGER_TOLERANCES, SolverSettings
+from switchtwin.solve import Segment, Trajectory
+from switchtwin.sweep.campaign import campaign_points
+from switchtwin.sweep.spec import read_design_data
+
+DESIGN = load_design()
+FAST = SolverSettings(fast=FastSettings(**LEDGER_TOLERANCES), output_step=2e-3)
+
+
+def paper_design():
+    """REPOINT with the paper's printed pair (K_T = 0.72 N m/A, K_b = 0.441 V s/rad)."""
+    data, source = read_design_data("repoint")
+    data = copy.deepcopy(data)
+    data["drive"].update(motor_constants="paper", back_emf_V_s_per_rad=0.441)
+    return parse_design(data, source)
+
+
+@pytest.fixture(scope="module")
+def fast_runs():
+    return {name: run_scenario(DESIGN, load_scenario(name), FAST, profiles=False)
+            for name in BUNDLED}
+
+
+@pytest.fixture(scope="module")
+def paper_run():
+    return run_scenario(paper_design(), load_scenario("normal"), FAST, profiles=False)
+
+
+def trapezoid(values, time):
+    return float(np.sum(0.5 * (values[1:] + values[:-1]) * np.diff(time)))
+
+
+# -- closure -----------------------------------------------------------------------------
+@pytest.mark.parametrize("name", BUNDLED)
+def test_ledger_closes_on_every_scenario_fast_path(fast_runs, name) -> None:
+    """Over the run and over each move, within 0.5 % of the energy drawn (measured at these
+    tolerances: 0.02 / 0.09 / 0.04 % over the runs, every move within 0.11 %)."""
+    run = fast_runs[name]
+    ledger = run.result.energy()
+    print(f"{name}: drawn {ledger.drawn:.1f} J, net {ledger.supplied:.1f} J, residual "
+          f"{ledger.residual:+.3f} J ({100 * ledger.relative_residual:+.3f} %)")
+    assert ledger.drawn > 300.0                            # the ledger is not trivial
+    assert ledger.total("copper") > 100.0 and ledger.total("rail_damping") > 1.0
+    assert ledger.made == 0.0                              # one motor constant makes nothing
+    assert ledger.energy_consistent
+    assert abs(ledger.relative_residual) < CLOSURE
+    moves = command_windows(run.scenario.commands, float(run.result.time[-1]))
+    assert len(moves) == 2
+    for _, start, end in moves:
+        assert abs(run.result.energy(start, end).relative_residual) < CLOSURE
+
+
+def test_ledger_closes_on_the_reference_path() -> None:
+    """Radau at rtol 1e-5: the residual is the integration error, here 1e-5 of the drawn
+    energy (measured); held to 2e-4."""
+    settings = SolverSettings(path="reference", output_step=2e-3)
+    run = run_scenario(DESIGN, load_scenario("single-bearer"), settings, profiles=False)
+    assert run.result.attrs["solver_path"] == "reference"
+    ledger = run.result.energy()
+    print(f"reference single-bearer: residual {ledger.residual:+.4f} J of {ledger.drawn:.1f} "
+          f"J drawn")
+    assert ledger.drawn > 300.0
+    assert abs(ledger.relative_residual) < 2e-4
+
+
+def test_windows_add_up(fast_runs) -> None:
+    """Every line of two adjacent windows adds up to the line over both (the quadrature
+    is additive, storage changes telescope), to round-off."""
+    result = fast_runs["bearer1-fails"].result
+    whole, first, second = result.energy(), result.energy(0.0, 6.0), result.energy(6.0, 12.0)
+    both = first.values.fillna(0.0) + second.values.fillna(0.0)
+    assert np.allclose(both.to_numpy(), whole.values.fillna(0.0).to_numpy(), rtol=0.0,
+                       atol=1e-9 * whole.drawn)
+
+
+def test_open_circuit_cut_drops_the_magnetic_energy(fast_runs) -> None:
+    """bearer1-fails cuts B1 at 1.8 s: the events line of each B1 drive is L i^2 / 2 of its
+    current just before the cut (the result's sample at the cut, before the event), and
+    no other drive loses anything at events."""
+    result = fast_runs["bearer1-fails"].result
+    ledger = result.energy()
+    at_cut = np.flatnonzero(result.time == 1.8)
+    assert at_cut.size == 2                                # before and after the event
+    inductance = DESIGN.drive.inductance
+    for drive in result.drives:
+        before = result.signal("current", drive=drive)[at_cut[0]]
+        expected = 0.5 * inductance * before**2 if drive.startswith("B1") else 0.0
+        assert ledger.part(drive)["events"] == pytest.approx(expected, rel=1e-12, abs=1e-15)
+    assert ledger.total("events") > 1e-3
+
+
+# -- the paper's pair ---------------------------------------------------------------------
+def test_paper_pair_mismatch_line_is_kt_minus_kb_times_integral(paper_run) -> None:
+    """The mismatch line equals (K_T - K_b) int i omega_M from the result's labelled
+    current and motor speed (the same trapezoid: to round-off); the ledger closes with it
+    and does not close without it."""
+    result = paper_run.result
+    ledger = result.energy()
+    p = paper_run.design.drive
+    assert p.torque_constant == 0.72 and p.back_emf_constant == 0.441
+    time = result.time
+    for drive in result.drives:
+        power = (result.signal("current", drive=drive)
+                 * result.signal("motor_speed", drive=drive))
+        expected = (p.torque_constant - p.back_emf_constant) * trapezoid(power, time)
+        assert ledger.part(drive)["motor_constant_mismatch"] == pytest.approx(expected,
+                                                                             rel=1e-9)
+    print(f"paper pair: made {ledger.made:.2f} J of {ledger.drawn:.1f} J drawn; residual "
+          f"{100 * ledger.relative_residual:+.3f} %, without the line "
+          f"{100 * (ledger.residual - ledger.made) / ledger.drawn:+.3f} %")
+    assert not ledger.energy_consistent
+    assert ledger.made > 0.01 * ledger.drawn
+    assert abs(ledger.relative_residual) < CLOSURE
+    assert abs(ledger.residual - ledger.made) / ledger.drawn > 2 * CLOSURE
+
+
+def test_report_marks_the_paper_pair(paper_run, fast_runs) -> None:
+    text = "\n".join(render_energy(paper_run))
+    assert "NOT ENERGY-CONSISTENT" in text and "K_b = 0.441 V s/rad" in text
+    assert paper_run.result.attrs["motor_constants"] == "paper"
+    consistent = "\n".join(render_energy(fast_runs["normal"]))
+    assert "(energy-consistent)" in consistent and "NOT" not in consistent
+    report = report_scenario(paper_run)
+    assert report.passed                     # the paper's pair still meets the requirements
+
+
+# -- a free drive at a constant voltage: every line in closed form ----------------------
+def test_free_drive_at_constant_voltage_lines_in_closed_form() -> None:
+    """B1M1 spinning freely at V = 50 V in its closed-form steady state
+    (:func:`free_steady_state`, no Coulomb friction), its cam near 180 deg (the pin 0.13 m
+    across, outside the 60-mm hopper, so it touches nothing), the rails at rest on their
+    decks, for T = 20 ms: supply = V i T, copper = R i^2 T, rotor viscous = (B_M + B_GH)
+    omega^2 T, cam damping = B_C (omega / n)^2 T, every stored energy unchanged, nothing
+    absorbed, residual 0 (the balance of the closed form: V i = R i^2 + B_eq omega^2)."""
+    from switchtwin.control.simple import VoltagePositionLoop
+    from switchtwin.system import SwitchSystem
+
+    design = dataclasses.replace(DESIGN, drive=dataclasses.replace(
+        DESIGN.drive, gearhead_coulomb_torque=0.0))
+    system = SwitchSystem(design, VoltagePositionLoop())
+    p = system.assembly.units[0].parameters
+    voltage = 50.0
+    speed, current = free_steady_state(p, voltage)
+    cam_speed = speed / p.gear_ratio
+    twist = p.cam_damping * cam_speed / p.gearhead_stiffness   # T_go = B_C omega_C
+    lay = system.layout
+    x0 = system.equilibrium()
+    x0[lay.unit_state[:, 0]] = 0.0                             # the other drives idle
+    time = np.linspace(0.0, 0.02, 41)
+    states = np.repeat(x0[None, :], time.size, axis=0)
+    s = lay.unit_state[0]
+    cam = np.pi - 0.2 + cam_speed * time
+    states[:, s[0]] = current
+    states[:, s[2]] = speed
+    states[:, s[3]] = cam
+    states[:, s[4]] = cam_speed
+    states[:, s[1]] = p.gear_ratio * (cam + twist)
+    # The constructed states solve the drive's equations at V with no load: the pin
+    # touches nothing, and the drive's own rates are those of the states.
+    load = system.outputs(time, states, np.zeros(time.size, dtype=np.int64),
+                          [system.initial_mode()])["load_torque"][:, 0]
+    assert np.all(load == 0.0)
+    rates = drive_rates(*p.packed()[:13], current, p.gear_ratio * (cam[20] + twist), speed,
+                        cam[20], cam_speed, voltage, 0.0, True, False, False)
+    assert rates[0] == pytest.approx(0.0, abs=1e-9 * current / p.inductance * 1e3)
+    assert rates[2] == pytest.approx(0.0, abs=1e-9 * speed)
+    assert rates[4] == pytest.approx(0.0, abs=1e-9 * cam_speed)
+    applied = np.zeros((time.size, lay.n_drives))
+    applied[:, 0] = voltage
+    trajectory = Trajectory(time, states, np.zeros(time.size, dtype=int),
+                            [Segment(0.0, 0.02, system.initial_mode(), "start")], {})
+    ledger = EnergySamples(system, trajectory, applied).ledger()
+    lines = ledger.part(system.drive_names[0])
+    duration = 0.02
+    expected = {"supply": voltage * current * duration,
+                "copper": p.resistance * current**2 * duration,
+                "rotor_viscous": p.rotor_damping * speed**2 * duration,
+                "cam_damping": p.cam_damping * cam_speed**2 * duration,
+                "gearhead_coulomb": 0.0, "brake": 0.0, "events": 0.0, "contact": 0.0,
+                "cam_work": 0.0, "motor_constant_mismatch": 0.0, "magnetic": 0.0,
+                "rotor_kinetic": 0.0, "cam_kinetic": 0.0}
+    for name, value in expected.items():
+        assert lines[name] == pytest.approx(value, rel=1e-12, abs=1e-12 * expected["supply"])
+    assert lines["gearhead_strain"] == pytest.approx(0.0, abs=1e-12 * expected["supply"])
+    for rail in system.rail_names:
+        for name, value in ledger.part(rail).items():
+            assert value == pytest.approx(0.0, abs=1e-9 * expected["supply"]), name
+    assert ledger.residual == pytest.approx(0.0, abs=1e-9 * ledger.drawn)
+    assert ledger.drawn == pytest.approx(expected["supply"], rel=1e-12)
+
+
+# -- the motor-constant option ------------------------------------------------------------
+def test_bundled_designs_use_one_motor_constant() -> None:
+    for name in ("repoint", "long-stub", "repoint-single-drive"):
+        design = load_design(name)
+        assert design.motor_constants == "consistent"
+        for drive in design.drive_names:
+            p = design.drive_parameters(drive)
+            assert p.back_emf_constant == p.torque_constant
+    assert DESIGN.drive.torque_constant == 0.72
+
+
+@pytest.mark.parametrize("edit, field", [
+    ({"back_emf_V_s_per_rad": 0.441}, "drive.back_emf_V_s_per_rad"),
+    ({"motor_constants": "paper"}, "drive.back_emf_V_s_per_rad"),
+    ({"motor_constants": "ideal"}, "drive.motor_constants"),
+])
+def test_bad_motor_constants_name_the_field(edit, field) -> None:
+    data, source = read_design_data("repoint")
+    data = copy.deepcopy(data)
+    data["drive"].update(edit)
+    with pytest.raises(InputError) as error:
+        parse_design(data, source)
+    assert error.value.field == field
+
+
+def test_per_drive_torque_constant_is_its_back_emf_constant_too() -> None:
+    data, source = read_design_data("repoint")
+    data = copy.deepcopy(data)
+    data["drives"] = [{"bearer": "B1", "rail": "A", "torque_constant_Nm_per_A": 0.8}]
+    p = parse_design(data, source).drive_parameters("B1M1")
+    assert p.torque_constant == p.back_emf_constant == 0.8
+    data["drives"][0]["back_emf_V_s_per_rad"] = 0.5
+    with pytest.raises(InputError) as error:
+        parse_design(data, source)
+    assert error.value.field == "drives[0].back_emf_V_s_per_rad"
+
+
+def test_torque_constant_drift_keeps_a_consistent_motor_consistent() -> None:
+    """A consistent motor's K_T drift moves K_b with it: the ledger shows nothing made and
+    still closes; with the paper's pair K_T drifts alone."""
+    scenario = dataclasses.replace(
+        load_scenario("normal"), duration=4.0, commands=((1.0, np.pi),),
+        faults=(ParameterDrift("B2M1", "torque_constant", 1.2, 0.7, 0.5),))
+    consistent = run_scenario(DESIGN, scenario, FAST, profiles=False).result.energy()
+    assert consistent.made == 0.0
+    assert abs(consistent.relative_residual) < CLOSURE
+    paper = run_scenario(paper_design(), scenario, FAST, profiles=False).result.energy()
+    assert paper.part("B2M1")["motor_constant_mismatch"] != pytest.approx(
+        paper.part("B2M2")["motor_constant_mismatch"], rel=1e-3)
+
+
+def test_campaign_perturbs_one_motor_constant() -> None:
+    cases = fault_campaign(DESIGN, fault_times=1, perturbed=3)
+    perturbed = [c for c in cases if c.label.startswith("perturbed")]
+    assert len(perturbed) == 3
+    for case in perturbed:
+        p = case.design.drive
+        assert p.back_emf_constant == p.torque_constant != DESIGN.drive.torque_constant
+    points = [p for p in campaign_points("repoint", fault_times=1, perturbed=3)
+              if p.inputs["run"].startswith("perturbed")]
+    for point, case in zip(points, perturbed, strict=True):
+        assert "drive.back_emf_V_s_per_rad" not in point.inputs
+        design = parse_design(point.design, point.design_source)
+        assert design.drive.back_emf_constant == design.drive.torque_constant
+        assert design.drive.torque_constant == pytest.approx(case.design.drive.torque_constant,
+                                                             rel=1e-12)
