@@ -6,10 +6,14 @@ stored energy between two samples (a state function, exact), per part:
 - each **drive** (``B1M1``, ...): the electrical energy from the supply
   (integral of V i while powered); the energy its motor constants make,
   (K_T - K_b) integral of i omega_M (zero for a consistent motor, K_T = K_b: the
-  paper's printed pair makes it); the losses R i^2 (copper), (B_M + B_GH)
-  omega_M^2 (rotor viscous), the gearhead's Coulomb friction and the holding
-  brake (each its torque times omega_M), B_C omega_C^2 (cam damping); the energy
-  lost at events (an open-circuit cut drops L i^2 / 2, a jam J_C omega_C^2 / 2);
+  paper's printed pair makes it); the losses R i^2 (copper, with the current that
+  flows: an unpowered drive's shorted terminals or freewheel diode carry one),
+  (B_M + B_GH) omega_M^2 (rotor viscous), the gearhead's Coulomb friction and the
+  holding brake (each its torque times omega_M; a stuck brake holds a motor at
+  rest and does no work), B_C omega_C^2 (cam damping), V_f |i| (a freewheel
+  diode), and what the cam's end stops absorb (-T_stop omega_C); the energy lost
+  at events (an open-circuit cut or a trip drops L i^2 / 2, a jam J_C omega_C^2 /
+  2, a brake that sticks the rotor's kinetic energy);
   the changes of the magnetic energy L i^2 / 2, the rotor's and the cam's
   kinetic energy and the gearhead's strain energy T_go^2 / (2 K_GH); the work
   its cam does on its contact, T_L omega_C; and what its cam contact absorbs
@@ -57,7 +61,10 @@ from numpy.typing import NDArray
 from switchtwin import equations as eq
 from switchtwin.errors import InputError
 from switchtwin.parts import drive as drive_part
-from switchtwin.parts.drive import BC_, BM_, JC_, J_, KB_, KGH_, KT_, L_, N_, R_, TB_, TC_, WEPS_
+from switchtwin.parts import end_stop
+from switchtwin.parts.drive import (BC_, BM_, DIODE_FORWARD, DIODE_REVERSE, JC_, J_, KB_, KGH_,
+                                    KT_, L_, N_, R_, SC_, SEPS_, SHI_, SK_, SLO_, TB_, TC_, VD_,
+                                    WEPS_)
 
 #: Largest residual of a closing ledger, as a fraction of the energy drawn from the supply.
 CLOSURE = 0.005
@@ -69,8 +76,8 @@ SOURCE, LOSS, STORED, TRANSFER = "source", "loss", "stored", "transfer"
 # Columns of the per-sample arrays that sample_powers writes.
 #: Per drive, powers [W].
 (P_SUPPLY, P_MISMATCH, P_COPPER, P_ROTOR_VISCOUS, P_COULOMB, P_BRAKE, P_CAM_DAMPING,
- P_CAM_WORK) = range(8)
-N_DRIVE_POWERS = 8
+ P_CAM_WORK, P_DIODE, P_END_STOP) = range(10)
+N_DRIVE_POWERS = 10
 #: Per drive, stored energies [J].
 E_MAGNETIC, E_ROTOR_KINETIC, E_CAM_KINETIC, E_GEARHEAD_STRAIN = range(4)
 N_DRIVE_ENERGIES = 4
@@ -117,13 +124,22 @@ def sample_powers(times, states, segment, modes, drifts, voltage, sw, work, driv
         for d in range(unit_state.shape[0]):
             par, s = drive_par[d], unit_state[d]
             powered, brake = mode[d, eq.POWERED_] > 0.5, mode[d, eq.BRAKE_] > 0.5
-            i = x[s[eq.U_I]] if powered else 0.0
+            terminal = int(mode[d, eq.TERMINAL_])
             omega_m, omega_c = x[s[eq.U_WM]], x[s[eq.U_WC]]
             resistance, torque_constant, back_emf = par[R_], par[KT_], par[KB_]
             if chosen.shape[0]:
                 resistance *= eq.drift_multiplier(t, chosen, d, 0)
                 torque_constant *= eq.drift_multiplier(t, chosen, d, 1)
                 back_emf *= eq.drift_multiplier(t, chosen, d, 2)
+            # The current that flows: the state's while powered, what the terminal circuit
+            # of an unpowered drive lets through (none for an open circuit).
+            i = drive_part.circuit(resistance, par[L_], back_emf, par[VD_], x[s[eq.U_I]],
+                                   omega_m, voltage[row, d], powered, terminal)[0]
+            diode = (not powered and (terminal == DIODE_FORWARD or terminal == DIODE_REVERSE))
+            stop = 0.0
+            if mode[d, eq.JAMMED_] < 0.5:
+                stop = end_stop.torque(par[SLO_], par[SHI_], par[SK_], par[SC_], par[SEPS_],
+                                       x[s[eq.U_TC]], omega_c)[0]
             friction = drive_part.friction_torque(par[TC_], par[TB_], par[WEPS_], omega_m,
                                                   powered, brake)[0]
             coulomb = drive_part.friction_torque(par[TC_], 0.0, par[WEPS_], omega_m, powered,
@@ -138,6 +154,8 @@ def sample_powers(times, states, segment, modes, drifts, voltage, sw, work, driv
             out[P_BRAKE] = (friction - coulomb) * omega_m
             out[P_CAM_DAMPING] = par[BC_] * omega_c * omega_c
             out[P_CAM_WORK] = torque[d] * omega_c
+            out[P_DIODE] = par[VD_] * abs(i) if diode else 0.0
+            out[P_END_STOP] = -stop * omega_c
             stored = drive_energy[row, d]
             stored[E_MAGNETIC] = 0.5 * par[L_] * i * i
             stored[E_ROTOR_KINETIC] = 0.5 * par[J_] * omega_m * omega_m
@@ -187,8 +205,11 @@ TERMS = (
     Term("gearhead_coulomb", LOSS, "drive", "gearhead Coulomb friction, T_c tanh(w_M / w_eps) w_M"),
     Term("brake", LOSS, "drive", "holding brake of an unpowered drive, its torque times w_M"),
     Term("cam_damping", LOSS, "drive", "cam viscous loss, B_C w_C^2"),
-    Term("events", LOSS, "drive",
-         "dropped at events: an open-circuit cut's L i^2 / 2, a jam's J_C w_C^2 / 2"),
+    Term("diode", LOSS, "drive", "freewheel diode of an unpowered drive, V_f |i|"),
+    Term("end_stop", LOSS, "drive",
+         "absorbed by the cam's end stops (stored in and dissipated): -T_stop w_C"),
+    Term("events", LOSS, "drive", "dropped at events: an open-circuit cut's or a trip's "
+         "L i^2 / 2, a jam's J_C w_C^2 / 2, a sticking brake's rotor J w_M^2 / 2"),
     Term("contact", LOSS, "drive",
          "absorbed by the drive's cam contact: cam work minus its work on the rail"),
     Term("deck", LOSS, "deck", "absorbed by the decks: minus their forces' work on the rails"),
@@ -313,7 +334,8 @@ class EnergySamples:
         segment = np.ascontiguousarray(trajectory.segment, dtype=np.int64)
         modes = [s.mode for s in trajectory.segments]
         n, n_units = states.shape[0], system.layout.n_drives
-        packed = np.array([m.packed()[0] for m in modes]).reshape(len(modes), n_units, 4)
+        packed = np.array([m.packed()[0] for m in modes]).reshape(len(modes), n_units,
+                                                                  eq.N_MODE)
         drifts = np.array([[k, *row] for k, m in enumerate(modes) for row in m.packed()[1]],
                           dtype=float).reshape(-1, 6)
         n_con, n_rails = sw.con_kind.size, sw.rail_modes.shape[0]
@@ -375,7 +397,8 @@ class EnergySamples:
         for name, column in (("supply", P_SUPPLY), ("motor_constant_mismatch", P_MISMATCH),
                              ("copper", P_COPPER), ("rotor_viscous", P_ROTOR_VISCOUS),
                              ("gearhead_coulomb", P_COULOMB), ("brake", P_BRAKE),
-                             ("cam_damping", P_CAM_DAMPING), ("cam_work", P_CAM_WORK)):
+                             ("cam_damping", P_CAM_DAMPING), ("cam_work", P_CAM_WORK),
+                             ("diode", P_DIODE), ("end_stop", P_END_STOP)):
             put(name, drives, drive_power[:, column])
         put("events", drives, events)
         for name, column in (("magnetic", E_MAGNETIC), ("rotor_kinetic", E_ROTOR_KINETIC),

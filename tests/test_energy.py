@@ -21,6 +21,7 @@ from switchtwin.errors import InputError
 from switchtwin.fast import FastSettings
 from switchtwin.faults import ParameterDrift
 from switchtwin.parts.drive import free_steady_state
+from switchtwin.parts.drive import N_RATE_PARAMETERS, OPEN
 from switchtwin.parts.drive import rates as drive_rates
 from switchtwin.report import render_energy
 from switchtwin.scenarios import BUNDLED, load_scenario, run_scenario
@@ -186,8 +187,9 @@ def test_free_drive_at_constant_voltage_lines_in_closed_form() -> None:
     load = system.outputs(time, states, np.zeros(time.size, dtype=np.int64),
                           [system.initial_mode()])["load_torque"][:, 0]
     assert np.all(load == 0.0)
-    rates = drive_rates(*p.packed()[:13], current, p.gear_ratio * (cam[20] + twist), speed,
-                        cam[20], cam_speed, voltage, 0.0, True, False, False)
+    rates = drive_rates(*p.packed()[:N_RATE_PARAMETERS], current,
+                        p.gear_ratio * (cam[20] + twist), speed, cam[20], cam_speed, voltage,
+                        0.0, True, False, False, OPEN, False)
     assert rates[0] == pytest.approx(0.0, abs=1e-9 * current / p.inductance * 1e3)
     assert rates[2] == pytest.approx(0.0, abs=1e-9 * speed)
     assert rates[4] == pytest.approx(0.0, abs=1e-9 * cam_speed)
