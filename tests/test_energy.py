@@ -283,3 +283,38 @@ def test_campaign_perturbs_one_motor_constant() -> None:
         assert design.drive.back_emf_constant == design.drive.torque_constant
         assert design.drive.torque_constant == pytest.approx(case.design.drive.torque_constant,
                                                              rel=1e-12)
+
+
+# -- what an unpowered, braked or jammed drive does ---------------------------------------
+@pytest.mark.parametrize("case", ["short", "diode", "brake", "jam"])
+def test_ledger_closes_with_terminals_brake_and_jam(case) -> None:
+    """bearer1-fails with B1's terminals shorted or on a freewheel diode, with the
+    stick-slip holding brake, and a jam of B2M1 instead of the cut: each closes within
+    0.5 % (measured 0.004-0.04 % on the fast path, 0.002 % on the reference) and shows its
+    own line: an unpowered drive's copper loss, the diode's V_f |i|, the brake's work and the
+    rotor energy dropped where it sticks, the cam energy dropped at the jam."""
+    from switchtwin.faults import CamJam, PowerLoss
+
+    scenario, design = load_scenario("bearer1-fails"), DESIGN
+    if case in ("short", "diode"):
+        scenario = dataclasses.replace(
+            scenario, faults=(PowerLoss((), 1.8, bearer="B1", terminal=case),))
+    elif case == "brake":
+        design = dataclasses.replace(DESIGN, brake=True)
+    else:
+        scenario = dataclasses.replace(scenario, faults=(CamJam("B2M1", 1.5),))
+    result = run_scenario(design, scenario, FAST, profiles=False).result
+    ledger = result.energy()
+    assert abs(ledger.relative_residual) < CLOSURE
+    b1 = ledger.part("B1M1")
+    after_cut = result.energy(1.8, 12.0).part("B1M1")
+    if case == "short":
+        assert after_cut["copper"] > 10.0 and after_cut["supply"] == 0.0
+        assert b1["events"] == 0.0                 # a shorted circuit keeps its current
+    elif case == "diode":
+        assert after_cut["diode"] > 0.01 and after_cut["copper"] > 0.0
+    elif case == "brake":
+        assert b1["brake"] > 10.0 and "brake holds B1M1" in result.attrs["events"]
+        assert b1["events"] > ledger.part("B2M1")["events"] == 0.0
+    else:
+        assert ledger.part("B2M1")["events"] > 0.0 and b1["events"] == 0.0
