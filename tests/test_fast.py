@@ -341,7 +341,14 @@ def test_auto_picks_the_method_by_the_drives_health(system) -> None:
 def test_fast_path_matches_the_reference_with_faults(fault, dragged, runaway) -> None:
     impact = (tuple(d for d in DESIGN.drive_names if d not in runaway)
               if isinstance(fault, SensorFreeze) else ())
-    run = _compare(forward(faults=(fault,)), dragged, runaway, impact=impact)
+    # With one motor constant (K_b = K_T = 0.72, the design's default) the runaway drive
+    # nears its 19-A current limit at 1.77 s, where the fast path's default rtol (1e-3)
+    # leaves its current 0.046 A (0.23 % of its 19.8-A peak) off a converged reference
+    # (rtol 1e-5 against 1e-7: 5e-4 A apart), over the 0.2 % limit; rtol 5e-4 gives 0.016 A.
+    settings = (SolverSettings(path="fast", output_step=1e-3, fast=FastSettings(rtol=5e-4))
+                if runaway else FAST)
+    run = _compare(forward(faults=(fault,)), dragged, runaway, impact=impact,
+                   settings=settings)
     # ROS34PW2 until an unpowered drive or a frozen sensor, then ROS2.
     sick = isinstance(fault, (PowerLoss, SensorFreeze))
     assert run.result.attrs["solver_methods"] == ("ros2, ros34pw2" if sick else "ros34pw2")
