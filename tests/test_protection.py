@@ -127,7 +127,9 @@ def test_a_frozen_sensor_ends_at_a_limit_switch_not_hundreds_of_amperes() -> Non
     current = result.signal("current", drive="B1M1")
     assert np.abs(result.dataset["current"]).max() <= 20.0
     cut = float(result.attrs["events"].split("limit switch B1M1 at ")[1].split(" s")[0])
-    after = result.time > cut + 1e-9
+    # The label gives the event time to 0.1 ms (rounded): the samples after the rounding's
+    # reach, 5e-5 s, are the ones after the event.
+    after = result.time > cut + 5e-5
     assert np.all(current[after] == 0.0)
     angle = result.signal("cam_angle", drive="B1M1")
     assert math.degrees(angle[result.time <= cut].max()) <= 183.0 + 0.05
