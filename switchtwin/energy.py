@@ -18,8 +18,9 @@ stored energy between two samples (a state function, exact), per part:
   kinetic energy and the gearhead's strain energy T_go^2 / (2 K_GH); the work
   its cam does on its contact, T_L omega_C; and what its cam contact absorbs
   (that work minus the work the contact's port forces do on the rails);
-- the **decks** and the **hoppers**: what they absorb (their port forces' work,
-  with the sign reversed: stored in their penalty springs and dissipated);
+- the **links** by kind (the decks, the hopper links, any connector without a
+  drive): what they absorb (their port forces' work with the sign reversed: stored in
+  their penalty springs and dissipated);
 - each **rail**: the work the ports' forces do on it (F . v summed over its
   ports), its modal damping (2 zeta omega v^2 per mode) and the changes of its
   kinetic (v^2 / 2), strain (omega^2 q^2 / 2) and gravitational (-g . q) energy
@@ -36,8 +37,9 @@ The powers and stored energies of each sample come from one compiled pass
 (:func:`sample_powers`) that calls the parts' own functions (the connectors
 through :func:`switchtwin.equations.connector_forces`, the drive's friction and
 gearhead torques from :mod:`switchtwin.parts.drive`); nothing here restates a
-law.  A new line is one :class:`Term` in :data:`TERMS` and one line in
-:func:`sample_powers` that writes its column.
+law.  A new line of a drive (a stop's torque on the cam, a terminal circuit's
+loss, a brake) is its name in :data:`DRIVE_POWERS`, its :class:`Term` in
+:data:`TERMS` and the line of :func:`sample_powers` that writes its column.
 
 Quadrature: the trapezoidal rule over the result's samples (an event's two
 samples at one time add nothing).  Measured on the three bundled scenarios:
@@ -73,20 +75,26 @@ CLOSURE = 0.005
 #: keeps no state of its own), the change of a stored energy, or moved between parts.
 SOURCE, LOSS, STORED, TRANSFER = "source", "loss", "stored", "transfer"
 
-# Columns of the per-sample arrays that sample_powers writes.
+# Columns of the per-sample arrays that sample_powers writes, each named by its ledger
+# line (:data:`TERMS`): a new line of a drive is its name here, its Term and the line in
+# sample_powers that writes its column.
 #: Per drive, powers [W].
+DRIVE_POWERS = ("supply", "motor_constant_mismatch", "copper", "rotor_viscous",
+                "gearhead_coulomb", "brake", "cam_damping", "cam_work", "diode", "end_stop")
 (P_SUPPLY, P_MISMATCH, P_COPPER, P_ROTOR_VISCOUS, P_COULOMB, P_BRAKE, P_CAM_DAMPING,
- P_CAM_WORK, P_DIODE, P_END_STOP) = range(10)
-N_DRIVE_POWERS = 10
+ P_CAM_WORK, P_DIODE, P_END_STOP) = range(len(DRIVE_POWERS))
+N_DRIVE_POWERS = len(DRIVE_POWERS)
 #: Per drive, stored energies [J].
-E_MAGNETIC, E_ROTOR_KINETIC, E_CAM_KINETIC, E_GEARHEAD_STRAIN = range(4)
-N_DRIVE_ENERGIES = 4
+DRIVE_ENERGIES = ("magnetic", "rotor_kinetic", "cam_kinetic", "gearhead_strain")
+E_MAGNETIC, E_ROTOR_KINETIC, E_CAM_KINETIC, E_GEARHEAD_STRAIN = range(len(DRIVE_ENERGIES))
+N_DRIVE_ENERGIES = len(DRIVE_ENERGIES)
 #: Per connector, powers [W]: its drive's work on it, its forces' work on the ports.
 C_FROM_DRIVE, C_ON_PORTS = range(2)
 #: Per rail: powers [W] (work of the port forces on it, modal damping) ...
 R_PORT_WORK, R_DAMPING = range(2)
 #: ... and stored energies [J].
-E_RAIL_KINETIC, E_RAIL_STRAIN, E_RAIL_GRAVITY = range(3)
+RAIL_ENERGIES = ("rail_kinetic", "rail_strain", "rail_gravity")
+E_RAIL_KINETIC, E_RAIL_STRAIN, E_RAIL_GRAVITY = range(len(RAIL_ENERGIES))
 
 
 @njit(cache=True, error_model="numpy")
@@ -185,7 +193,7 @@ def sample_powers(times, states, segment, modes, drifts, voltage, sw, work, driv
 class Term:
     """One line of the ledger: its name, kind (:data:`SOURCE`, :data:`LOSS`,
     :data:`STORED`: the change over the window, :data:`TRANSFER`: moved between parts,
-    not in the balance), the parts it is kept for ("drive", "rail", "deck", "hopper") and
+    not in the balance), the parts it is kept for ("drive", "rail", "link") and
     what it is.  ``sign`` says which way a transfer goes: +1 out of its part, -1 in."""
 
     name: str
@@ -212,9 +220,8 @@ TERMS = (
          "L i^2 / 2, a jam's J_C w_C^2 / 2, a sticking brake's rotor J w_M^2 / 2"),
     Term("contact", LOSS, "drive",
          "absorbed by the drive's cam contact: cam work minus its work on the rail"),
-    Term("deck", LOSS, "deck", "absorbed by the decks: minus their forces' work on the rails"),
-    Term("hopper", LOSS, "hopper",
-         "absorbed by the hopper links: minus their forces' work on the rails"),
+    Term("link", LOSS, "link", "absorbed by the links of one kind (decks, hoppers, ...): "
+         "minus their forces' work on the rails"),
     Term("rail_damping", LOSS, "rail", "rail modal damping, sum of 2 zeta w v^2"),
     Term("magnetic", STORED, "drive", "magnetic energy L i^2 / 2"),
     Term("rotor_kinetic", STORED, "drive", "rotor kinetic energy (J_M + J_GH) w_M^2 / 2"),
@@ -234,10 +241,10 @@ TERM = {term.name: term for term in TERMS}
 class EnergyLedger:
     """Where a run's energy went over [``start``, ``end``] [s] (see the module docstring).
 
-    ``values``: J, dims (term, part): parts are the drives, the rails, "decks" and
-    "hoppers"; NaN where a line is not kept for a part.  Sources and losses are positive
-    as given and as lost, stored lines are the change over the window, transfers positive
-    the way :class:`Term` says.  ``drawn``: the energy drawn from the supply [J], the
+    ``values``: J, dims (term, part): parts are the drives, the rails and the links by
+    kind ("decks", "hoppers"); NaN where a line is not kept for a part.  Sources and
+    losses are positive as given and as lost, stored lines are the change over the
+    window, transfers positive the way :class:`Term` says.  ``drawn``: the energy drawn from the supply [J], the
     integral of V i where it is positive, drive by drive (the supply line is net of what
     a back-driven motor returns).  ``motor_constants``: "consistent" or "paper" (the
     design's)."""
@@ -256,7 +263,7 @@ class EnergyLedger:
         return float(np.nansum(self.values.sel(term=term).to_numpy()))
 
     def part(self, part: str) -> dict[str, float]:
-        """Every line kept for one part (a drive, a rail, "decks" or "hoppers") [J]."""
+        """Every line kept for one part (a drive, a rail, "decks", "hoppers") [J]."""
         parts = [str(p) for p in self.values["part"].to_numpy()]
         if part not in parts:
             raise InputError("energy part", part, f"one of {parts}")
@@ -351,10 +358,13 @@ class EnergySamples:
                       self.rail_energy)
         self.drives = list(system.drive_names)
         self.rails = list(system.rail_names)
-        kinds = [con.kind for con in system.assembly.connectors]
         self.con_drive = np.asarray(sw.con_drive)
-        self.decks = np.array([k == "deck" for k in kinds])
-        self.hoppers = np.array([k == "hopper" for k in kinds])
+        #: Links (connectors without a drive) by kind: part name -> connector indices.
+        kinds = [con.kind for con in system.assembly.connectors]
+        self.links = {f"{kind}s": np.array([c for c, k in enumerate(kinds)
+                                            if k == kind and self.con_drive[c] < 0])
+                      for kind in dict.fromkeys(kinds)}
+        self.links = {name: index for name, index in self.links.items() if index.size}
         self.motor_constants = getattr(system.design, "motor_constants", "consistent")
 
     def ledger(self, start: float | None = None, end: float | None = None) -> EnergyLedger:
@@ -385,8 +395,7 @@ class EnergySamples:
         jumps = np.flatnonzero(np.diff(time) == 0.0)
         events = (drive_energy[jumps] - drive_energy[jumps + 1]).sum(axis=(0, 2))
         n_drives, n_rails = len(self.drives), len(self.rails)
-        parts = [*self.drives, *self.rails, "decks", "hoppers"]
-        deck_col, hopper_col = n_drives + n_rails, n_drives + n_rails + 1
+        parts = [*self.drives, *self.rails, *self.links]
         values = np.full((len(TERMS), len(parts)), np.nan)
         row = {term.name: k for k, term in enumerate(TERMS)}
 
@@ -394,29 +403,22 @@ class EnergySamples:
             values[row[term], column] = value
 
         drives = slice(0, n_drives)
-        for name, column in (("supply", P_SUPPLY), ("motor_constant_mismatch", P_MISMATCH),
-                             ("copper", P_COPPER), ("rotor_viscous", P_ROTOR_VISCOUS),
-                             ("gearhead_coulomb", P_COULOMB), ("brake", P_BRAKE),
-                             ("cam_damping", P_CAM_DAMPING), ("cam_work", P_CAM_WORK),
-                             ("diode", P_DIODE), ("end_stop", P_END_STOP)):
+        for column, name in enumerate(DRIVE_POWERS):
             put(name, drives, drive_power[:, column])
         put("events", drives, events)
-        for name, column in (("magnetic", E_MAGNETIC), ("rotor_kinetic", E_ROTOR_KINETIC),
-                             ("cam_kinetic", E_CAM_KINETIC),
-                             ("gearhead_strain", E_GEARHEAD_STRAIN)):
+        for column, name in enumerate(DRIVE_ENERGIES):
             put(name, drives, drive_energy[-1, :, column] - drive_energy[0, :, column])
         absorbed = con_power[:, C_FROM_DRIVE] - con_power[:, C_ON_PORTS]
         contact = np.zeros(n_drives)
         pins = self.con_drive >= 0
         np.add.at(contact, self.con_drive[pins], absorbed[pins])
         put("contact", drives, contact)
-        put("deck", deck_col, absorbed[self.decks].sum())
-        put("hopper", hopper_col, absorbed[self.hoppers].sum())
+        for k, index in enumerate(self.links.values()):
+            put("link", n_drives + n_rails + k, absorbed[index].sum())
         rails = slice(n_drives, n_drives + n_rails)
         put("port_work", rails, rail_power[:, R_PORT_WORK])
         put("rail_damping", rails, rail_power[:, R_DAMPING])
-        for name, column in (("rail_kinetic", E_RAIL_KINETIC), ("rail_strain", E_RAIL_STRAIN),
-                             ("rail_gravity", E_RAIL_GRAVITY)):
+        for column, name in enumerate(RAIL_ENERGIES):
             put(name, rails, rail_energy[-1, :, column] - rail_energy[0, :, column])
         array = xr.DataArray(values, dims=("term", "part"),
                              coords={"term": [t.name for t in TERMS], "part": parts},

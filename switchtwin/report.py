@@ -221,17 +221,17 @@ def _motor_constants_line(run, ledger) -> str:
 
 
 def render_energy(run) -> list[str]:
-    """A run's energy ledger as report lines: J per line, per drive, rails, decks and
-    hoppers, the total, the closure residual, and the supply of each move."""
+    """A run's energy ledger as report lines: J per line, per drive, the rails, the links
+    (decks, hoppers), the total, the closure residual, and the supply of each move."""
     from switchtwin.energy import CLOSURE, LOSS, SOURCE, STORED, TERMS
 
     whole, moves = energy_ledgers(run)
     values = whole.values
     drives = list(run.result.drives)
-    rails = [str(p) for p in values["part"].to_numpy() if str(p) not in drives
-             and p not in ("decks", "hoppers")]
+    rails = [str(r) for r in run.result.dataset["rail"].to_numpy()]
+    links = [str(p) for p in values["part"].to_numpy() if str(p) not in drives + rails]
     columns = [*drives, "rails", "links"]
-    groups = [[d] for d in drives] + [rails, ["decks", "hoppers"]]
+    groups = [[d] for d in drives] + [rails, links]
     prefix = {SOURCE: "+", LOSS: "-", STORED: "-d "}
     rows = []
     for term in TERMS:

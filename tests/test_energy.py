@@ -58,6 +58,21 @@ def trapezoid(values, time):
 
 
 # -- closure -----------------------------------------------------------------------------
+def test_every_column_is_a_line_and_every_line_has_a_kind() -> None:
+    from switchtwin import energy
+
+    names = [t.name for t in energy.TERMS]
+    assert len(set(names)) == len(names)
+    for column in energy.DRIVE_POWERS + energy.DRIVE_ENERGIES + energy.RAIL_ENERGIES:
+        assert column in energy.TERM
+    for column in energy.DRIVE_ENERGIES + energy.RAIL_ENERGIES:
+        assert energy.TERM[column].kind == energy.STORED
+    for term in energy.TERMS:
+        assert term.kind in (energy.SOURCE, energy.LOSS, energy.STORED, energy.TRANSFER)
+        assert term.owner in ("drive", "rail", "link") and term.description
+
+
+
 @pytest.mark.parametrize("name", BUNDLED)
 def test_ledger_closes_on_every_scenario_fast_path(fast_runs, name) -> None:
     """Over the run and over each move, within 0.5 % of the energy drawn (measured at these
