@@ -101,7 +101,7 @@ E_RAIL_KINETIC, E_RAIL_STRAIN, E_RAIL_GRAVITY = range(len(RAIL_ENERGIES))
 def sample_powers(times, states, segment, modes, drifts, voltage, sw, work, drive_power,
                   drive_energy, con_power, rail_power, rail_energy):
     """Each sample's powers and stored energies (SI) from times (n,) [s], states (n, N),
-    each sample's segment (n,), ``modes`` (segments, D, 4), drift rows (segment, drive,
+    each sample's segment (n,), ``modes`` (segments, D, N_MODE), drift rows (segment, drive,
     parameter, start, factor, duration) and the applied voltages (n, D) [V].  Writes
     ``drive_power`` (n, D, :data:`N_DRIVE_POWERS`) [W], ``drive_energy`` (n, D,
     :data:`N_DRIVE_ENERGIES`) [J], ``con_power`` (n, C, 2) [W], ``rail_power`` (n, R, 2)
