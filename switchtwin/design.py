@@ -39,6 +39,12 @@ BUNDLED = {"repoint": "repoint.toml", "long-stub": "long-stub.toml",
 CONTACT_LAWS = ("pin-in-slot", "paper")
 #: Rail damping laws a design may name.
 RAIL_DAMPING_MODELS = ("modal", "rayleigh")
+#: How a design gives its motors' constants (``[drive] motor_constants``): "consistent",
+#: one constant K = K_T [N m/A] = K_b [V s/rad] (an ideal DC motor in SI: the power K_T i
+#: omega_M it converts to shaft power equals the power K_b omega_M i it draws from the
+#: circuit); "paper", the paper's printed pair, K_T and K_b apart (not energy-consistent:
+#: the motor makes (K_T - K_b) i omega_M from nowhere).
+MOTOR_CONSTANTS = ("consistent", "paper")
 #: Rail bases a design may name.
 RAIL_BASES = ("reduced", "full")
 #: Largest number of bearers and of rails a design may have.
@@ -147,7 +153,10 @@ class ControllerDesign:
 
 @dataclass(frozen=True)
 class Design:
-    """A validated switch design in SI units."""
+    """A validated switch design in SI units.
+
+    ``motor_constants``: "consistent" (each drive's K_b equals its K_T) or "paper" (K_T and
+    K_b as given apart): :data:`MOTOR_CONSTANTS`."""
 
     name: str
     rail: RailDesign
@@ -164,6 +173,7 @@ class Design:
     source: str
     rails: tuple[RailSpec, ...] = ()
     drives: tuple[DriveSpec, ...] = ()
+    motor_constants: str = "consistent"
 
     def __post_init__(self) -> None:
         if not self.rails:
@@ -395,8 +405,11 @@ _POSITIVE_DRIVE = {"resistance", "inductance", "torque_constant", "back_emf_cons
 
 
 def _drives(entries: Any, bearers: tuple[Bearer, ...], shared: DriveParameters,
-            cam_clearance: float) -> tuple[DriveSpec, ...]:
-    """The [[drives]] list (default: one drive per bearer and rail it acts on)."""
+            cam_clearance: float, motor_constants: str = "consistent"
+            ) -> tuple[DriveSpec, ...]:
+    """The [[drives]] list (default: one drive per bearer and rail it acts on).  With
+    consistent motor constants a drive's own torque constant is its back-EMF constant too,
+    and a back-EMF constant of its own is refused."""
     if entries is None:
         drives = default_drives(bearers)
     else:
@@ -433,10 +446,14 @@ def _drives(entries: Any, bearers: tuple[Bearer, ...], shared: DriveParameters,
             for key in [k for k in table.data if k not in table.used]:
                 if key not in _DRIVE_KEYS:
                     continue
+                if key == "back_emf_V_s_per_rad" and motor_constants == "consistent":
+                    raise InputError(table.field(key), table.data[key], _CONSISTENT_BACK_EMF)
                 attribute, factor, unit = _DRIVE_KEYS[key]
                 value = (table.positive(key, unit) if attribute in _POSITIVE_DRIVE
                          else table.nonnegative(key, unit))
                 overrides.append((attribute, value * factor))
+                if attribute == "torque_constant" and motor_constants == "consistent":
+                    overrides.append(("back_emf_constant", value * factor))
             table.finish()
             specs.append(DriveSpec(name, bearer_name, rail, tuple(overrides), lateral,
                                    vertical))
@@ -456,12 +473,28 @@ def _drives(entries: Any, bearers: tuple[Bearer, ...], shared: DriveParameters,
     return drives
 
 
-def _drive(table: Table, supply: Table) -> tuple[DriveParameters, bool]:
+_CONSISTENT_BACK_EMF = ('absent with motor_constants = "consistent" (one motor constant: '
+                        'K_b = K_T = torque_constant_Nm_per_A); set motor_constants = "paper" '
+                        'to give K_b apart')
+
+
+def _drive(table: Table, supply: Table) -> tuple[DriveParameters, bool, str]:
+    """The shared ``[drive]`` (with the supply limit), its brake flag and its
+    :data:`MOTOR_CONSTANTS` choice."""
+    motor_constants = table.choice("motor_constants", MOTOR_CONSTANTS)
+    torque_constant = table.positive("torque_constant_Nm_per_A", "N m/A")
+    if motor_constants == "paper":
+        back_emf = table.positive("back_emf_V_s_per_rad", "V s/rad")
+    elif "back_emf_V_s_per_rad" in table.data:
+        raise InputError(table.field("back_emf_V_s_per_rad"),
+                         table.data["back_emf_V_s_per_rad"], _CONSISTENT_BACK_EMF)
+    else:
+        back_emf = torque_constant
     parameters = DriveParameters(
         resistance=table.positive("resistance_ohm", "ohm"),
         inductance=table.positive("inductance_mH", "mH") * MH,
-        torque_constant=table.positive("torque_constant_Nm_per_A", "N m/A"),
-        back_emf_constant=table.positive("back_emf_V_s_per_rad", "V s/rad"),
+        torque_constant=torque_constant,
+        back_emf_constant=back_emf,
         motor_inertia=table.positive("motor_inertia_kg_cm2", "kg cm^2") * KG_CM2,
         gearhead_inertia=table.nonnegative("gearhead_inertia_kg_cm2", "kg cm^2") * KG_CM2,
         motor_damping=table.nonnegative("motor_damping_Nm_s_per_rad", "N m s/rad"),
@@ -478,7 +511,7 @@ def _drive(table: Table, supply: Table) -> tuple[DriveParameters, bool]:
     brake = table.boolean("brake")
     table.finish()
     supply.finish()
-    return parameters, brake
+    return parameters, brake, motor_constants
 
 
 def _contact(table: Table) -> PinInSlot | PaperLaw:
@@ -552,7 +585,7 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
     cam = top.table("cam")
     cam_clearance = cam.nonnegative("clearance_mm", "mm") * MM
     cam.finish()
-    drive, brake = _drive(top.table("drive"), top.table("supply"))
+    drive, brake, motor_constants = _drive(top.table("drive"), top.table("supply"))
     drive_entries = top.take("drives") if "drives" in top.data else None
     drive = _stops_and_protection(top, drive)
     contact = _contact(top.table("contact"))
@@ -577,10 +610,10 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
             raise InputError("cam.clearance_mm", cam_clearance / MM,
                              f"smaller than every cam radius (bearers[{index}] has "
                              f"{bearer.cam_radius / MM:g} mm)")
-    drives = _drives(drive_entries, bearers, drive, cam_clearance)
+    drives = _drives(drive_entries, bearers, drive, cam_clearance, motor_constants)
     return Design(name, rail, bearers, cam_clearance, drive, brake, contact, deck, hopper,
                   ModelOptions(basis, low_modes), controllers, default_controller, source,
-                  rails, drives)
+                  rails, drives, motor_constants)
 
 
 def _stops_and_protection(top: Table, drive: DriveParameters) -> DriveParameters:

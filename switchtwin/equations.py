@@ -370,7 +370,7 @@ def forces(x, sw, work):
 # -- drive units --------------------------------------------------------------------------------
 @njit(cache=True, error_model="numpy", inline="always")
 def drift_multiplier(t, drifts, d, parameter):
-    """Product of the drift multipliers on drive ``d``'s parameter (0: R, 1: K_T)."""
+    """Product of the drift multipliers on drive ``d``'s parameter (0: R, 1: K_T, 2: K_b)."""
     factor = 1.0
     for m in range(drifts.shape[0]):
         if int(drifts[m, 0]) == d and int(drifts[m, 1]) == parameter:
@@ -393,10 +393,11 @@ def unit_rates(t, d, s, load_torque, sw_cascade, drive_par, gain_par, mode, drif
     jammed = mode[d, JAMMED_] > 0.5
     frozen = mode[d, FROZEN_]
     want_jac = jd >= 0
-    resistance, torque_constant = drive_par[d, R_], drive_par[d, KT_]
+    resistance, torque_constant, back_emf = drive_par[d, R_], drive_par[d, KT_], drive_par[d, KB_]
     if drifts.shape[0]:
         resistance *= drift_multiplier(t, drifts, d, 0)
         torque_constant *= drift_multiplier(t, drifts, d, 1)
+        back_emf *= drift_multiplier(t, drifts, d, 2)
     # The controller: the compiled cascade, or a voltage from outside.
     gv = cascade_jac
     demand = inputs[d, IN_VOLTAGE]
@@ -421,7 +422,7 @@ def unit_rates(t, d, s, load_torque, sw_cascade, drive_par, gain_par, mode, drif
     if powered:
         voltage = min(max(demand, -drive_par[d, VMAX_]), drive_par[d, VMAX_])
     p = drive_par[d]
-    v = drive_part.rates(resistance, p[L_], torque_constant, p[KB_], p[J_], p[BM_], p[N_],
+    v = drive_part.rates(resistance, p[L_], torque_constant, back_emf, p[J_], p[BM_], p[N_],
                          p[KGH_], p[JC_], p[BC_], p[TC_], p[TB_], p[WEPS_], p[SLO_], p[SHI_],
                          p[SK_], p[SC_], p[SEPS_], p[VD_], s[U_I], s[U_TM], s[U_WM], s[U_TC],
                          s[U_WC], voltage, load_torque, powered, brake, jammed,

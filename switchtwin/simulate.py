@@ -16,6 +16,7 @@ import xarray as xr
 from numpy.typing import NDArray
 
 from switchtwin.design import Design
+from switchtwin.energy import energy_source
 from switchtwin.errors import InputError, SwitchtwinError, require_positive
 from switchtwin.events import StateEvents
 from switchtwin.parts import drive as drive_part
@@ -27,6 +28,18 @@ from switchtwin.system import Controller, SwitchSystem
 
 #: The integration paths: the compiled fast path, and the reference (SciPy, error-controlled).
 PATHS = ("fast", "reference")
+#: Fast-path tolerances at which a run's energy ledger closes within 0.5 % of the energy
+#: drawn from the supply (:mod:`switchtwin.energy`), for :class:`FastSettings`.  The
+#: ledger's residual is the integrator's energy error and follows its absolute tolerance.
+#: Measured (residual / energy drawn, whole run; normal / single-bearer / bearer1-fails,
+#: 2-ms samples): the fast path's defaults (atol_scale 50, rate_factor 10) -0.10 / +0.63 /
+#: +0.25 % (single-bearer's return move +0.82 %); rate_factor 1: -0.09 / +0.24 / +0.14 %;
+#: these (atol_scale 20, rate_factor 1): -0.016 / +0.090 / +0.043 %, every move within
+#: 0.11 %, for 1.2 / 2.3 / 2.0x the defaults' steps (861 / 9435 / 6784 against 701 / 4180 /
+#: 3396); atol_scale 10: -0.012 / +0.048 / +0.021 % for 1.4 / 3.0 / 2.8x.  The reference
+#: path (Radau, rtol 1e-5) closes to 0.002 %.  Sampling at 0.5 ms instead of 2 ms changes
+#: none of these by more than 0.002 % (the quadrature is not what is left).
+LEDGER_TOLERANCES = {"atol_scale": 20.0, "rate_factor": 1.0}
 
 
 @dataclass(frozen=True)
@@ -159,6 +172,7 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
         "rail_modes": int(sum(body.modal.n_modes for body in system.assembly.bodies)
                           // len(system.assembly.bodies)),
         "contact_law": design.contact.name, "brake": int(design.brake),
+        "motor_constants": design.motor_constants,
         "faults": "; ".join(f.describe() for f in faults) or "none",
         "segments": "; ".join(f"{s.label} [{s.start:g}, {s.end:g}] s"
                               for s in trajectory.segments if s.label != "controller sample"),
@@ -179,8 +193,10 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
     arrays = {**{name: (("time", "drive"), values) for name, values in per_drive.items()},
               **{name: (("time", "rail", "bearer"), values) for name, values in per_node.items()},
               **{name: (("time", "bearer"), values) for name, values in per_bearer.items()}}
-    return Result.from_arrays(trajectory.time, {"drive": drives, "bearer": bearers,
-                                                "rail": rails}, arrays, attributes, build)
+    result = Result.from_arrays(trajectory.time, {"drive": drives, "bearer": bearers,
+                                                  "rail": rails}, arrays, attributes, build)
+    result.attach_energy(energy_source(system, trajectory, outputs["voltage"]))
+    return result
 
 
 def _hopper_stretch(system: SwitchSystem, contact) -> tuple[NDArray, NDArray]:
