@@ -25,6 +25,7 @@ from switchtwin.casestudy import report_scenario
 from switchtwin.design import Design
 from switchtwin.errors import InputError, require_int_range
 from switchtwin.faults import PowerLoss
+from switchtwin.parts import end_stop
 from switchtwin.scenarios import (
     Scenario,
     load_scenario,
@@ -56,6 +57,11 @@ class Summary:
     throw_mm: float
     throw_completed: bool
     passed: bool
+    peak_pin_force: float = float("nan")      # largest |f| of a cam pin on its hopper [N]
+    peak_deck_force: float = float("nan")     # largest deck force [N]
+    peak_hopper_force: float = float("nan")   # largest |f| of a hopper link [N]
+    peak_stop_torque: float = float("nan")    # largest end-stop torque on a cam [N m]
+    events: str = "none"                      # the run's state events
 
 
 def forward_throw(duration: float = 4.0) -> Scenario:
@@ -130,7 +136,28 @@ def summarise(case: Case, settings: SolverSettings) -> Summary:
     settling = max((s.settling_time for s in metrics.step.values()), default=float("nan"))
     first = case.design.bearers[0].name
     return Summary(case.label, settling, metrics.peak_current[drive], drive,
-                   1e3 * metrics.throw[first], report.throw_completed, report.passed)
+                   1e3 * metrics.throw[first], report.throw_completed, report.passed,
+                   *peak_forces(report.run.design, report.run.result),
+                   report.run.result.attrs.get("events", "none"))
+
+
+def peak_forces(design: Design, result) -> tuple[float, float, float, float]:
+    """The largest force of each kind of connector in a run: cam pin on hopper (|f|),
+    deck, hopper link (|f|) [N], and end-stop torque on a cam [N m] (from the stop's own
+    law, :func:`switchtwin.parts.end_stop.torque`, on the run's cam angles and speeds)."""
+    data = result.dataset
+    pin = float(np.nanmax(np.hypot(data["pin_force_lateral"], data["pin_force_vertical"])))
+    deck = float(np.nanmax(data["deck_force"]))
+    hopper = np.hypot(data["hopper_force_lateral"], data["hopper_force_vertical"])
+    hopper = float(np.nanmax(hopper)) if np.isfinite(hopper).any() else 0.0
+    stop = 0.0
+    for drive in result.drives:
+        p = design.drive_parameters(drive)
+        torque = np.vectorize(end_stop.torque, otypes=[float] * 3)(
+            p.stop_low, p.stop_high, p.stop_stiffness, p.stop_damping, p.stop_smoothing,
+            result.signal("cam_angle", drive=drive), result.signal("cam_speed", drive=drive))[0]
+        stop = max(stop, float(np.abs(torque).max()))
+    return pin, deck, hopper, stop
 
 
 def _worker(arguments: tuple[Case, SolverSettings]) -> Summary:
@@ -153,7 +180,8 @@ def run_batch(cases: Sequence[Case], settings: SolverSettings | None = None,
 
 #: Columns of a campaign table.
 TABLE_COLUMNS = ("run", "settling_time_s", "peak_current_A", "peak_current_drive", "throw_mm",
-                 "throw_completed", "passed")
+                 "throw_completed", "passed", "peak_pin_force_N", "peak_deck_force_N",
+                 "peak_hopper_force_N", "peak_stop_torque_Nm", "events")
 
 
 def write_table(rows: Sequence[Summary], path: str | Path) -> Path:
@@ -168,7 +196,10 @@ def write_table(rows: Sequence[Summary], path: str | Path) -> Path:
             for row in rows:
                 writer.writerow([row.label, f"{row.settling_time:.4f}",
                                  f"{row.peak_current:.3f}", row.peak_current_drive,
-                                 f"{row.throw_mm:.3f}", row.throw_completed, row.passed])
+                                 f"{row.throw_mm:.3f}", row.throw_completed, row.passed,
+                                 f"{row.peak_pin_force:.1f}", f"{row.peak_deck_force:.1f}",
+                                 f"{row.peak_hopper_force:.1f}", f"{row.peak_stop_torque:.1f}",
+                                 row.events])
 
     return write_atomic(Path(path), write)
 
