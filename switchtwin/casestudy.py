@@ -21,7 +21,7 @@ from switchtwin.control.margins import (
     margins_from_response,
     sweep_response,
 )
-from switchtwin.design import Design
+from switchtwin.design import Design, lateral_shape
 from switchtwin.metrics import Requirement, ThrowMetrics, check_requirements, throw_metrics
 from switchtwin.rail import PointForce
 from switchtwin.reference import paper_tables
@@ -113,39 +113,73 @@ def lateral_fit(design: Design) -> list[tuple[str, float, float]]:
     """Each bearer's cam throw against the rail's own lateral shape through the first
     bearer's throw (the FE rail's static deflection under a lateral force there, no
     self-weight, which does not load the rail laterally): (bearer, cam throw, shape
-    throw) [m], on the first rail."""
-    rail_design = design.rails[0].rail
-    rail = rail_design.build()
-    first = design.bearers[0]
-    deflection = rail.static([PointForce(x=first.position, lateral=1.0)], self_weight=False)
-    tip = float(np.interp(first.position, rail.positions, deflection.lateral))
-    return [(b.name, 2 * b.cam_radius, 2 * first.cam_radius * float(
-        np.interp(b.position, rail.positions, deflection.lateral)) / tip)
-        for b in design.bearers if design.rails[0].name in b.rails]
+    throw) [m], on the first rail, the cam throw of its drive there (2 a_y of its crank;
+    the bearer's 2 r where no drive acts on that rail)."""
+    rail = design.rails[0].name
+    on = [b for b in design.bearers if rail in b.rails]
+    shape = {name: ratio for name, r, ratio in lateral_shape(design.rails, design.bearers)
+             if r == rail}
+    fits = []
+    for bearer in on:
+        drives = [d for d in design.drives if d.bearer == bearer.name and d.rail == rail]
+        radius = design.cam_radii(drives[0])[0] if drives else bearer.cam_radius
+        fits.append((bearer.name, 2 * radius, 2 * on[0].cam_radius * shape[bearer.name]))
+    return fits
+
+
+def holding_forces(design: Design, throws: dict[tuple[str, str], float]) -> dict[str, float]:
+    """The lateral force [N] each bearer must hold for its rails to stay on their own
+    lateral shape through their first bearer's throw: on each rail, its first bearer holds
+    throw / compliance (the FE rail's lateral static compliance there, no self-weight),
+    the others nothing.  ``throws``: each (rail, first bearer)'s lateral displacement [m]."""
+    needed = {b.name: 0.0 for b in design.bearers}
+    for spec in design.rails:
+        on = [b for b in design.bearers if spec.name in b.rails]
+        if not on or (spec.name, on[0].name) not in throws:
+            continue
+        rail = spec.rail.build()
+        deflection = rail.static([PointForce(x=on[0].position, lateral=1.0)],
+                                 self_weight=False)
+        compliance = float(np.interp(on[0].position, rail.positions, deflection.lateral))
+        needed[on[0].name] += throws[(spec.name, on[0].name)] / compliance
+    return needed
 
 
 def _current_note(run: ScenarioRun) -> str:
     """Why the peak current differs from the paper's, from the run: the cams' fit to the
     rail's lateral shape and the lateral forces their slots lock in at the end of the
-    throw."""
+    throw (each bearer's pin forces beyond what it needs to hold the rails on their own
+    shape: :func:`holding_forces`)."""
     design, result = run.design, run.result
     window = result.time <= run.scenario.forward_end
     fits = lateral_fit(design)
-    locked = {b.name: sum(float(result.signal("pin_force_lateral", drive=d.name)[window][-1])
-                          for d in design.drives if d.bearer == b.name)
-              for b in design.bearers}
+    pins = {b.name: sum(float(result.signal("pin_force_lateral", drive=d.name)[window][-1])
+                        for d in design.drives if d.bearer == b.name)
+            for b in design.bearers}
+    throws = {}
+    for spec in design.rails:
+        first = next((b for b in design.bearers if spec.name in b.rails), None)
+        if first is not None:
+            throws[(spec.name, first.name)] = float(
+                result.signal("lateral", bearer=first.name, rail=spec.name)[window][-1])
+    needed = holding_forces(design, throws)
     worst = max(abs(cam - shape) for _, cam, shape in fits)
     text = (" / ".join(f"{1e3 * cam:.1f}" for _, cam, _ in fits) + " mm of cam throw at "
             + "/".join(name for name, _, _ in fits) + " against "
             + " / ".join(f"{1e3 * shape:.1f}" for _, _, shape in fits)
             + " mm of the rail's own lateral shape through the first throw")
-    forces = ", ".join(f"{name} {force / 1e3:+.2f} kN" for name, force in locked.items())
+    locked = ", ".join(f"{name} {(pins[name] - needed[name]) / 1e3:+.2f} kN"
+                       for name in pins)
+    holding = ", ".join(f"{name} {pins[name] / 1e3:+.2f} kN" for name in pins)
+    forces = (f"{locked} locked in; pin forces {holding}, of which the rails' own shape "
+              f"needs " + ", ".join(f"{name} {needed[name] / 1e3:+.2f} kN" for name in pins))
     if worst > 1e-3:
         return (f"the cams do not fit the rail laterally ({text}), so at the end of the throw "
                 f"the slot walls lock in lateral pin forces ({forces}) that the motors carry; "
                 f"the paper's lateral coupling is not known")
-    return (f"the cams fit the rail laterally ({text}; locked-in lateral forces {forces}); "
-            f"the rest is the drives' and the controller's, which the paper does not give")
+    return (f"the cams fit the rail laterally ({text}; lateral forces at the end of the "
+            f"throw: {forces}); the rest is the drives' and the controller's, which the "
+            f"paper does not give")
 
 
 def _comparisons(scenario: Scenario, metrics: ThrowMetrics, duration: float,

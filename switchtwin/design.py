@@ -11,14 +11,17 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from switchtwin.parts.deck import DeckSupport
 from switchtwin.parts.drive import DriveParameters
 from switchtwin.parts.hopper import HopperLink
+from switchtwin.parts.hopper_walls import HopperWalls
 from switchtwin.parts.paper_contact import PaperLaw
 from switchtwin.parts.pin_in_slot import PinInSlot
 from switchtwin.control.cascade import CascadeGains
 from switchtwin.errors import InputError, require_int_range
-from switchtwin.rail import MAX_ELEMENTS, ClampedRail, RailSection
+from switchtwin.rail import MAX_ELEMENTS, ClampedRail, PointForce, RailSection
 from switchtwin.rail.clamped import STANDARD_GRAVITY
 from switchtwin.tables import Table, read_toml
 
@@ -31,10 +34,13 @@ KG_CM2 = 1e-4
 N_PER_MM = 1e3
 
 #: Bundled designs, by short name.
-BUNDLED = {"repoint": "repoint.toml", "long-stub": "long-stub.toml",
-           "repoint-single-drive": "repoint-single-drive.toml"}
+BUNDLED = {"repoint": "repoint.toml", "repoint-paper-cams": "repoint-paper-cams.toml",
+           "long-stub": "long-stub.toml", "repoint-single-drive": "repoint-single-drive.toml"}
 #: Contact laws a design may name.
-CONTACT_LAWS = ("pin-in-slot", "paper")
+CONTACT_LAWS = ("hopper-walls", "pin-in-slot", "paper")
+#: How a design's cams take their lateral semi-axes ([cam] fit): "lateral", from the rail's
+#: lateral bending shape through the first bearer's throw; "none", the bearer's cam radius.
+CAM_FITS = ("lateral", "none")
 #: Rail bases a design may name.
 RAIL_BASES = ("reduced", "full")
 #: Largest number of bearers and of rails a design may have.
@@ -136,7 +142,7 @@ class Design:
     cam_clearance: float
     drive: DriveParameters
     brake: bool
-    contact: PinInSlot | PaperLaw
+    contact: HopperWalls | PinInSlot | PaperLaw
     deck: DeckSupport
     hopper: HopperLink
     model: ModelOptions
@@ -145,6 +151,8 @@ class Design:
     source: str
     rails: tuple[RailSpec, ...] = ()
     drives: tuple[DriveSpec, ...] = ()
+    cam_fit: str = "none"
+    lateral_shape: tuple[tuple[str, str, float], ...] = ()
 
     def __post_init__(self) -> None:
         if not self.rails:
@@ -189,12 +197,30 @@ class Design:
         raise InputError("drive", name, f"one of {list(self.drive_names)}")
 
     def cam_radii(self, drive: DriveSpec | str) -> tuple[float, float]:
-        """A drive's cam radii (lateral, vertical) [m]."""
+        """A drive's cam radii (lateral, vertical) [m]: its own where its [[drives]] entry
+        gives them (the vertical defaults to its lateral), else the bearer's cam radius,
+        the lateral one fitted to the rail's lateral shape when ``cam_fit`` is "lateral"."""
         spec = drive if isinstance(drive, DriveSpec) else self.drive_spec(drive)
-        lateral = (self.bearer(spec.bearer).cam_radius if spec.cam_lateral_radius is None
-                   else spec.cam_lateral_radius)
-        vertical = lateral if spec.cam_vertical_radius is None else spec.cam_vertical_radius
-        return lateral, vertical
+        if spec.cam_lateral_radius is not None:
+            lateral = spec.cam_lateral_radius
+            vertical = lateral if spec.cam_vertical_radius is None else spec.cam_vertical_radius
+            return lateral, vertical
+        bearer = self.bearer(spec.bearer)
+        vertical = (bearer.cam_radius if spec.cam_vertical_radius is None
+                    else spec.cam_vertical_radius)
+        if self.cam_fit == "lateral":
+            return self.fitted_lateral_radius(spec.bearer, spec.rail), vertical
+        return bearer.cam_radius, vertical
+
+    def fitted_lateral_radius(self, bearer: str, rail: str) -> float:
+        """The lateral cam radius [m] at ``bearer`` on ``rail`` that puts its throw on the
+        rail's lateral bending shape through the rail's first bearer's throw: that radius
+        times the shape's ratio (:func:`lateral_shape`)."""
+        for name, on, ratio in self.lateral_shape:
+            if (name, on) == (bearer, rail):
+                first = next(b for b in self.bearers if rail in b.rails)
+                return first.cam_radius * ratio
+        raise InputError("bearer", bearer, f"a bearer on rail {rail}")
 
     def rail_design(self, name: str) -> RailDesign:
         for spec in self.rails:
@@ -207,6 +233,28 @@ def default_drives(bearers: tuple[Bearer, ...]) -> tuple[DriveSpec, ...]:
     """One drive per bearer and rail it acts on: B{b}M{k} on its k-th rail."""
     return tuple(DriveSpec(f"{b.name}M{k + 1}", b.name, rail)
                  for b in bearers for k, rail in enumerate(b.rails))
+
+
+def lateral_shape(rails: tuple[RailSpec, ...], bearers: tuple[Bearer, ...]
+                  ) -> tuple[tuple[str, str, float], ...]:
+    """The rail's own lateral bending shape at each bearer on it, relative to its first
+    bearer: (bearer, rail, v(x_b) / v(x_first)) for a lateral force at the first bearer
+    (the FE rail's static deflection, no self-weight, which does not load it laterally).
+    Cams whose throws follow this shape hold the rail where it would be under the first
+    bearer's throw alone, so the other bearers' slots lock in no lateral force."""
+    shapes = []
+    for spec in rails:
+        on = [b for b in bearers if spec.name in b.rails]
+        if not on:
+            continue
+        rail = spec.rail.build()
+        deflection = rail.static([PointForce(x=on[0].position, lateral=1.0)],
+                                 self_weight=False)
+        lateral = np.asarray(deflection.lateral)
+        tip = float(np.interp(on[0].position, rail.positions, lateral))
+        shapes += [(b.name, spec.name, float(np.interp(b.position, rail.positions, lateral))
+                    / tip) for b in on]
+    return tuple(shapes)
 
 
 _SECTION_KEYS = {
@@ -438,7 +486,7 @@ def _drive(table: Table, supply: Table) -> tuple[DriveParameters, bool]:
     return parameters, brake
 
 
-def _contact(table: Table) -> PinInSlot | PaperLaw:
+def _contact(table: Table) -> HopperWalls | PinInSlot | PaperLaw:
     law = table.choice("law", CONTACT_LAWS)
     stiffness_vertical = table.positive("stiffness_vertical_N_per_mm", "N/mm") * N_PER_MM
     damping_vertical = table.nonnegative("damping_vertical_N_s_per_mm", "N s/mm") * N_PER_MM
@@ -446,6 +494,7 @@ def _contact(table: Table) -> PinInSlot | PaperLaw:
     damping_lateral = table.nonnegative("damping_lateral_N_s_per_mm", "N s/mm") * N_PER_MM
     geometry = {key: table.positive(f"{key}_mm", "mm") * MM for key in (
         "engagement_depth", "slot_half_width", "hopper_width", "edge_fade", "smoothing")}
+    clearance = table.nonnegative("slot_clearance_mm", "mm") * MM
     table.finish()
     if geometry["edge_fade"] >= geometry["slot_half_width"]:
         raise InputError(table.field("edge_fade_mm"), table.data["edge_fade_mm"],
@@ -455,6 +504,16 @@ def _contact(table: Table) -> PinInSlot | PaperLaw:
                          "at most half of hopper_width_mm")
     if law == "paper":
         return PaperLaw(stiffness_vertical, damping_vertical, stiffness_lateral, damping_lateral)
+    if law == "hopper-walls":
+        wall = geometry["slot_half_width"] - geometry["edge_fade"]
+        if clearance >= wall:
+            raise InputError(table.field("slot_clearance_mm"), table.data["slot_clearance_mm"],
+                             f"smaller than slot_half_width_mm - edge_fade_mm ({wall / MM:g} "
+                             f"mm): the walls need a thickness beyond their rounded edges")
+        return HopperWalls(stiffness_vertical, damping_vertical, stiffness_lateral,
+                           damping_lateral, geometry["engagement_depth"],
+                           geometry["slot_half_width"], geometry["hopper_width"], clearance,
+                           geometry["edge_fade"], geometry["smoothing"])
     return PinInSlot(stiffness_vertical, damping_vertical, stiffness_lateral, damping_lateral,
                      **geometry)
 
@@ -508,6 +567,7 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
     bearers = _bearers(top.take("bearers"), rails)
     cam = top.table("cam")
     cam_clearance = cam.nonnegative("clearance_mm", "mm") * MM
+    cam_fit = cam.choice("fit", CAM_FITS)
     cam.finish()
     drive, brake = _drive(top.table("drive"), top.table("supply"))
     drive_entries = top.take("drives") if "drives" in top.data else None
@@ -534,9 +594,10 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
                              f"smaller than every cam radius (bearers[{index}] has "
                              f"{bearer.cam_radius / MM:g} mm)")
     drives = _drives(drive_entries, bearers, drive, cam_clearance)
+    shape = lateral_shape(rails, bearers) if cam_fit == "lateral" else ()
     return Design(name, rail, bearers, cam_clearance, drive, brake, contact, deck, hopper,
                   ModelOptions(basis, low_modes), controllers, default_controller, source,
-                  rails, drives)
+                  rails, drives, cam_fit, shape)
 
 
 def load_design(name_or_path: str | Path = "repoint") -> Design:

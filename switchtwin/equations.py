@@ -39,7 +39,7 @@ from numba.extending import intrinsic
 
 from switchtwin.control.cascade import cascade
 from switchtwin.control.command import sigmoid_command
-from switchtwin.parts import cam, deck, hopper, paper_contact, pin_in_slot
+from switchtwin.parts import cam, deck, hopper, hopper_walls, paper_contact, pin_in_slot
 from switchtwin.parts import drive as drive_part
 from switchtwin.parts.drive import (
     BC_,
@@ -59,9 +59,9 @@ from switchtwin.parts.drive import (
 )
 
 #: Connector kinds and the parameters each row of ``con_par`` holds.
-PIN_IN_SLOT, PAPER_PIN, DECK, HOPPER = range(4)
+PIN_IN_SLOT, PAPER_PIN, DECK, HOPPER, HOPPER_WALLS = range(5)
 CONNECTOR_KINDS = {"pin-in-slot": PIN_IN_SLOT, "paper": PAPER_PIN, "deck": DECK,
-                   "hopper": HOPPER}
+                   "hopper": HOPPER, "hopper-walls": HOPPER_WALLS}
 #: A pin connector's row: cam profile (lateral radius, vertical radius, clearance [m]),
 #: then its law's parameters.
 CAM_AY, CAM_AZ, CAM_CLEARANCE, LAW_ = range(4)
@@ -242,7 +242,13 @@ def _pin(kind, con_par, c, y, z, vy, vz, theta, omega):
     offset, penetration = py - y, pz - z
     offset_rate, penetration_rate = jy * omega - vy, jz * omega - vz
     k = LAW_
-    if kind == PIN_IN_SLOT:
+    if kind == HOPPER_WALLS:
+        law = hopper_walls.force(con_par[c, k], con_par[c, k + 1], con_par[c, k + 2],
+                                 con_par[c, k + 3], con_par[c, k + 4], con_par[c, k + 5],
+                                 con_par[c, k + 6], con_par[c, k + 7], con_par[c, k + 8],
+                                 con_par[c, k + 9], offset, penetration, offset_rate,
+                                 penetration_rate)
+    elif kind == PIN_IN_SLOT:
         law = pin_in_slot.force(con_par[c, k], con_par[c, k + 1], con_par[c, k + 2],
                                 con_par[c, k + 3], con_par[c, k + 4], con_par[c, k + 5],
                                 con_par[c, k + 6], con_par[c, k + 7], con_par[c, k + 8],
@@ -284,7 +290,7 @@ def evaluate_connector(c, x, con_kind, con_port, con_drive, con_par, unit_state,
     p0 = con_port[c, 0]
     y, z = port_u[2 * p0], port_u[2 * p0 + 1]
     vy, vz = port_v[2 * p0], port_v[2 * p0 + 1]
-    if kind == PIN_IN_SLOT or kind == PAPER_PIN:
+    if kind == PIN_IN_SLOT or kind == PAPER_PIN or kind == HOPPER_WALLS:
         d = con_drive[c]
         theta, omega = x[unit_state[d, U_TC]], x[unit_state[d, U_WC]]
         v = _pin(kind, con_par, c, y, z, vy, vz, theta, omega)
@@ -688,7 +694,8 @@ def sample_outputs(times, states, segment, modes, drifts, inputs, sw, work, port
             for i in range(5):
                 con_out[row, c, i] = work_con_out[c, i]
             d = sw.con_drive[c]
-            if con_kind[c] == PIN_IN_SLOT or con_kind[c] == PAPER_PIN:
+            if (con_kind[c] == PIN_IN_SLOT or con_kind[c] == PAPER_PIN
+                    or con_kind[c] == HOPPER_WALLS):
                 pin = cam.crank(x[unit_state[d, U_TC]], sw.con_par[c, CAM_AY],
                                 sw.con_par[c, CAM_AZ], sw.con_par[c, CAM_CLEARANCE])
                 pins[row, c, 0], pins[row, c, 1] = pin[0], pin[1]

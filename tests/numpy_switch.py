@@ -39,12 +39,57 @@ def pin_in_slot(par, offset, penetration, offset_rate, penetration_rate):
     return engaged * (kl * offset + cl * offset_rate), vertical
 
 
+def soft_min(a, b, blend):
+    """min(a, b) rounded over ``blend`` (C2): the cubic smooth minimum, and its weight on a."""
+    m = max(blend - abs(a - b), 0.0)
+    weight = 0.5 * (m / blend) ** 2
+    return min(a, b) - m**3 / (6 * blend**2), (1 - weight if a < b else weight)
+
+
+def solid(faces, blend):
+    """Depth of a point in a solid bounded by faces [(distance, unit gradient)], as a
+    rounded minimum of the distances, and its gradient."""
+    (a, na), (b, nb), (c, nc) = faces
+    first, w = soft_min(a, b, blend)
+    depth, u = soft_min(first, c, blend)
+    return depth, u * (w * np.asarray(na) + (1 - w) * np.asarray(nb)) + (1 - u) * np.asarray(nc)
+
+
+def hopper_walls(par, offset, penetration, offset_rate, penetration_rate):
+    """MODEL.md section 3 / section 7 "Contact": the floor (|y| < w/2, z > 0) and the slot's
+    two walls (clearance < |y| < slot, z > -depth, inner faces eps/2 inside the clearance),
+    each a penalty on its penetration depth, damped along it, never pulling."""
+    kv, cv, kl, cl, depth, slot, width, clearance, edge, eps = par[:10]
+    inner = clearance - eps / 2
+    v = np.array([offset_rate, penetration_rate])
+    total = np.zeros(2)
+    for k, c, faces in (
+            (kv, cv, [(width / 2 - offset, (-1, 0)), (width / 2 + offset, (1, 0)),
+                      (penetration, (0, 1))]),
+            (kl, cl, [(offset - inner, (1, 0)), (slot - offset, (-1, 0)),
+                      (penetration + depth, (0, 1))]),
+            (kl, cl, [(-inner - offset, (-1, 0)), (slot + offset, (1, 0)),
+                      (penetration + depth, (0, 1))])):
+        d, g = solid(faces, edge)
+        if d <= 0.0:
+            continue
+        elastic = k * float(ramp(d, eps))
+        damping = c * (g @ v) * (1 - step_down(d, 0.0, eps))
+        if damping < 0.0:
+            damping = damping * elastic / (elastic - damping)
+        total += (elastic + damping) * g
+    return total[0], total[1]
+
+
 def paper(par, offset, penetration, offset_rate, penetration_rate):
     kv, cv, kl, cl = par[:4]
     vertical = kv * penetration + cv * penetration_rate
     if penetration > 0.0 and vertical > 0.0:
         return kl * offset + cl * offset_rate, vertical
     return 0.0, 0.0
+
+
+LAWS = {"hopper-walls": hopper_walls, "pin-in-slot": pin_in_slot, "paper": paper}
 
 
 def command(t, steps, duration, initial):
@@ -87,14 +132,14 @@ def numpy_rhs(system: SwitchSystem, t: float, x: np.ndarray, mode: DriveMode) ->
     torque = np.zeros(len(assembly.units))
     for con in assembly.connectors:
         p0 = con.ports[0]
-        if con.kind in ("pin-in-slot", "paper"):
+        if con.kind in LAWS:
             unit = assembly.units[con.drive]
             states = assembly.unit_state[con.drive]
             theta, omega = x[states[3]], x[states[4]]
             ay, az, c = unit.cam_lateral_radius, unit.cam_vertical_radius, unit.cam_clearance
             pin = np.array([ay * (1 - np.cos(theta)), az * np.sin(theta) - c])
             dpin = np.array([ay * np.sin(theta), az * np.cos(theta)])
-            law = pin_in_slot if con.kind == "pin-in-slot" else paper
+            law = LAWS[con.kind]
             fy, fz = law(con.parameters[3:], pin[0] - u[2 * p0], pin[1] - u[2 * p0 + 1],
                          dpin[0] * omega - v[2 * p0], dpin[1] * omega - v[2 * p0 + 1])
             force[2 * p0] += fy

@@ -3,9 +3,11 @@
 Truths used:
 - the compiled right-hand side (the parts' one definition) against the laws written
   again in NumPy (tests/numpy_switch.py) to round-off, in every discrete mode
-  (unpowered, brake, jam, frozen sensor, drift), and on the symmetric half;
-- the Jacobian assembled from the parts' analytic local Jacobians against forward
-  differences of the compiled right-hand side;
+  (unpowered, brake, jam, frozen sensor, drift), with each cam contact law that has a
+  design behind it (hopper-walls on REPOINT, pin-in-slot on REPOINT with the paper's
+  cams), and on the symmetric half;
+- the Jacobian assembled from the parts' analytic local Jacobians against central
+  differences of the compiled right-hand side, with each of those laws;
 - the structured W (modes, drives, port forces) against that Jacobian, through the
   structured solve, on the whole switch and on its symmetric half;
 - whole runs against the reference solver (Radau, rtol 1e-5, itself converged to
@@ -28,12 +30,24 @@ from switchtwin.errors import InputError
 from switchtwin import equations as eq
 from switchtwin.fast import FastPath, FastSettings, NotSupportedError, compile_kernels, wmethod
 from switchtwin.faults import CamJam, ParameterDrift, PowerLoss, SensorFreeze
+from switchtwin.parts.pin_in_slot import PinInSlot
 from switchtwin.scenarios import build_controller, load_scenario, run_scenario
 from switchtwin.simulate import SolverSettings, fast_path, simulate
 from switchtwin.system import Drift, SwitchSystem
 from tests.numpy_switch import numpy_rhs
 
 DESIGN = load_design()
+_PAPER_CAMS = load_design("repoint-paper-cams")
+#: A design per cam contact law: the default (hopper-walls, fitted cams) and the earlier
+#: pin-in-slot law on the paper's cams (the pair it was tuned with).
+LAW_DESIGNS = {
+    "hopper-walls": DESIGN,
+    "pin-in-slot": dataclasses.replace(_PAPER_CAMS, contact=PinInSlot(**{
+        key: getattr(_PAPER_CAMS.contact, key) for key in (
+            "stiffness_vertical", "damping_vertical", "stiffness_lateral", "damping_lateral",
+            "engagement_depth", "slot_half_width", "hopper_width", "edge_fade",
+            "smoothing")})),
+}
 REFERENCE = SolverSettings(path="reference", rtol=1e-5, output_step=1e-3)
 FAST = SolverSettings(path="fast", output_step=1e-3)
 #: The speed issue's acceptance tolerances.
@@ -64,6 +78,20 @@ def states(system):
     return result, times, trajectory.states[rows]
 
 
+@pytest.fixture(scope="module", params=list(LAW_DESIGNS))
+def law_states(request):
+    """A system per contact law and its states along a reference throw (as ``states``)."""
+    from switchtwin.solve import integrate
+    design = LAW_DESIGNS[request.param]
+    assert design.contact.name == request.param
+    system = SwitchSystem(design, build_controller(design, forward()))
+    times = np.array([0.5, 1.11, 1.3, 1.62, 1.8, 2.2, 2.45])
+    trajectory = integrate(system, system.equilibrium(), system.initial_mode(), 2.6, 1e-3,
+                           rtol=1e-6, jacobian=system.jacobian)
+    rows = [int(np.argmin(np.abs(trajectory.time - t))) for t in times]
+    return system, times, trajectory.states[rows]
+
+
 def modes(system):
     """The discrete modes the compiled equations must reproduce."""
     base = system.initial_mode()
@@ -81,10 +109,10 @@ def modes(system):
                                       Drift(1, "torque_constant", 1.2, 0.8, 0.0)))
 
 
-def test_compiled_rhs_equals_the_numpy_check_model(system, states) -> None:
+def test_compiled_rhs_equals_the_numpy_check_model(law_states) -> None:
     """The compiled equations (the parts' one definition) against the laws written again
-    in NumPy (tests/numpy_switch.py), in every discrete mode."""
-    _, times, xs = states
+    in NumPy (tests/numpy_switch.py), in every discrete mode, with each contact law."""
+    system, times, xs = law_states
     for mode in modes(system):
         for t, x in zip(times, xs, strict=True):
             truth = numpy_rhs(system, float(t), x, mode)
@@ -104,10 +132,11 @@ def test_the_half_rhs_is_the_whole_rhs_on_a_symmetric_state(system, states) -> N
         assert np.abs(whole - half).max() <= 1e-12 * np.abs(whole).max() + 1e-12
 
 
-def test_analytic_jacobian_matches_differences(system, states) -> None:
+def test_analytic_jacobian_matches_differences(law_states) -> None:
     """The Jacobian assembled from the parts' analytic local Jacobians against central
-    differences of the compiled right-hand side, in every discrete mode."""
-    _, times, xs = states
+    differences of the compiled right-hand side, in every discrete mode, with each
+    contact law."""
+    system, times, xs = law_states
     for mode in modes(system):
         for t, x in zip(times, xs, strict=True):
             analytic = system.jacobian(float(t), x, mode)

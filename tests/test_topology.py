@@ -168,7 +168,7 @@ def test_topology_errors_name_the_field(change, field, allowed) -> None:
     assert allowed in error.value.allowed
 
 
-@pytest.mark.parametrize("name", ["long-stub", "repoint-single-drive"])
+@pytest.mark.parametrize("name", ["long-stub", "repoint-single-drive", "repoint-paper-cams"])
 def test_bundled_example_designs_run_from_their_files(name) -> None:
     design = load_design(name)
     scenario = powered(throw(3.0), design)
