@@ -571,7 +571,11 @@ class SwitchSystem:
         # tens of mm).
         tolerance = 1e-6 + 1e-8 * 1e3 * max(np.abs(start).max() for start in starts)
         best = None
-        for start in starts:
+        for k, start in enumerate(starts):
+            # MINPACK's difference step is relative (1.5e-8 |u|), absolute only where u is
+            # exactly 0: a port that is zero to round-off (a mirror-symmetric lateral port
+            # at rest, ~1e-16 m) would get a 1e-24 m step and a zero Jacobian column.
+            start = np.where(np.abs(start) < 1e-12, 0.0, start)
             for method in ("hybr", "lm"):
                 solution = root(residual, start, method=method, options={"xtol": 1e-14})
                 error = np.abs(residual(solution.x)).max()
@@ -580,6 +584,12 @@ class SwitchSystem:
                 if error < tolerance:
                     break
             if best[0] < tolerance:
+                break
+            # The last step's equilibrium is kept if its next step converges to within ten
+            # times the tolerance: from a far start (the rails' free sag) the root finder
+            # can reach another solution of a bounded contact (pins through a hopper's side).
+            if k == 0 and start_ports is not None and best[0] < 10.0 * tolerance:
+                tolerance *= 10.0
                 break
         if best[0] >= tolerance:
             raise SwitchtwinError(f"no static equilibrium found with the cams at "

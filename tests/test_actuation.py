@@ -118,7 +118,11 @@ def test_unpowered_drive_keeps_zero_current() -> None:
 
 
 # -- contact laws --------------------------------------------------------------------------
-PIN = DESIGN.contact
+#: The pin-in-slot law with the bundled design's contact values (its default is hopper-walls,
+#: tested in tests/test_hopper_walls.py).
+PIN = PinInSlot(**{key: getattr(DESIGN.contact, key) for key in (
+    "stiffness_vertical", "damping_vertical", "stiffness_lateral", "damping_lateral",
+    "engagement_depth", "slot_half_width", "hopper_width", "edge_fade", "smoothing")})
 PAPER = PaperLaw(1e7, 1e4, 1e7, 1e4)
 DECK = DESIGN.deck
 

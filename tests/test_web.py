@@ -95,7 +95,8 @@ def test_allowed_range_is_the_validators_own_words(design_file, fields, name, ba
 
 
 def test_choices_come_from_the_validator(fields):
-    assert fields["contact.law"].options == ("pin-in-slot", "paper")
+    assert fields["contact.law"].options == ("hopper-walls", "pin-in-slot", "paper")
+    assert fields["cam.fit"].options == ("lateral", "none")
     assert set(fields["control.use"].options) == {"final", "C1", "C2"}
 
 
