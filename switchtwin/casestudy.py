@@ -201,6 +201,8 @@ def _comparisons(scenario: Scenario, metrics: ThrowMetrics, duration: float,
         note = ""
         if abs(_relative(peak, paper.peak_current)) > EXPLAIN_ABOVE:
             note = (FAILURE_NOTE if scenario.faults or run is None else _current_note(run))
+        elif not scenario.faults and run is not None:
+            note = _current_note(run)          # the lateral forces the motors carry, always
         rows.append((f"peak current {paper.peak_current_drive} [A]", peak,
                      paper.peak_current, note))
     openings = paper_tables()["openings_mm"]
