@@ -3,9 +3,11 @@
 Sweeps B2's and B3's cam radii on a 9 x 11 grid (``radii_sweep.toml``) over the forward
 throw (``forward-throw.toml``), finds the passing point with the lowest peak current,
 runs that design again through the public API to confirm it, and compares it with the
-bundled design (56.2 and 47.2 mm).  The bundled radii are the paper's lifts; the rail's
-lateral bending shape (a cantilever's, x^2 (3L - x)) asks for about 57.6 and 48.6 mm,
-so cams nearer those fight the rail less and the motors draw less current.
+paper's cams (repoint-paper-cams: 56.2 and 47.2 mm on both axes).  Those radii are the
+paper's lifts; the rail's lateral bending shape (a cantilever's, x^2 (3L - x)) asks for
+about 57.6 and 48.6 mm, so cams nearer those fight the rail less and the motors draw
+less current (the bundled repoint design fits its cams' lateral semi-axes to that shape:
+[cam] fit = "lateral").
 
     python examples/radii_sweep.py [OUT]     (default OUT: out/radii_sweep; writes the
                                               map to docs/radii_map.png as well)
@@ -42,7 +44,8 @@ def main(out: str | Path = "out/radii_sweep", plot: bool = True, workers: int | 
                                              profiles=False))
     assert confirmed.passed
     best_peak = max(confirmed.metrics.peak_current.values())
-    bundled = report_scenario(run_scenario(load_design(), scenario, profiles=False))
+    bundled = report_scenario(run_scenario(load_design("repoint-paper-cams"), scenario,
+                                           profiles=False))
     bundled_peak = max(bundled.metrics.peak_current.values())
     print(f"{len(table)} designs, {int(table['passed'].sum())} pass every requirement")
     print(f"lowest peak current passing: {best_peak:.2f} A at B2 {radii[0]:.1f} mm, "
