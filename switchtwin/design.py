@@ -85,7 +85,8 @@ class RailSpec:
 @dataclass(frozen=True)
 class Bearer:
     """An actuator bearer: name, position x [m] from the clamp, cam radius r [m]
-    (throw 2 r, lift r: the default of its drives' cams), the clearance its lift must
+    (lift r, and throw 2 r unless the design fits its cams' lateral semi-axes to the rail:
+    :meth:`Design.cam_radii`), the clearance its lift must
     exceed [m], the rails it acts on, whether it has a deck under each rail node and a
     hopper linking its rails' nodes."""
 
@@ -102,8 +103,9 @@ class Bearer:
 class DriveSpec:
     """One drive (motor, gearhead, cam): its name (e.g. "B1M1"), the bearer it sits on,
     the rail its cam acts on, its parameters that differ from the design's shared
-    ``[drive]`` (field name, SI value) and its cam's radii [m] (None: the bearer's
-    cam radius; the vertical radius defaults to the lateral one)."""
+    ``[drive]`` (field name, SI value) and its cam's radii [m] (None: the bearer's,
+    see :meth:`Design.cam_radii`; a given vertical radius defaults to the given lateral
+    one)."""
 
     name: str
     bearer: str
@@ -134,7 +136,9 @@ class ControllerDesign:
 
 @dataclass(frozen=True)
 class Design:
-    """A validated switch design in SI units."""
+    """A validated switch design in SI units.  ``cam_fit``: "lateral" (the cams' lateral
+    semi-axes follow the rail's lateral shape, ``lateral_shape``: (bearer, rail, ratio to
+    the rail's first bearer) from :func:`lateral_shape`) or "none"."""
 
     name: str
     rail: RailDesign

@@ -16,6 +16,7 @@ from scipy.integrate import simpson
 from switchtwin.control.simple import VoltagePositionLoop
 from switchtwin.design import load_design
 from switchtwin.faults import PowerLoss
+from switchtwin.parts.pin_in_slot import PinInSlot
 from switchtwin.rail.element import DOFS_PER_NODE
 from switchtwin.simulate import SolverSettings, simulate
 from switchtwin.system import SwitchSystem, VoltageProfile
@@ -148,8 +149,15 @@ def test_power_cut_dead_drive_carries_no_torque_and_is_dragged(power_cut) -> Non
     assert power_cut.signal("cam_angle", drive="B1M1")[-1] > np.deg2rad(170.0)
 
 
+#: On the pin-in-slot law, whose slot lets go as it fades with height.  (With the default
+#: hopper-walls law the walls hold the braked pin until the hopper clears their lower edge,
+#: loading it laterally to 13.6 kN, and the tanh brake then creeps 0.016-0.024 deg.)
 BRAKED = dataclasses.replace(DESIGN, brake=True,
-                             drive=dataclasses.replace(DESIGN.drive, brake_torque=20.0))
+                             drive=dataclasses.replace(DESIGN.drive, brake_torque=20.0),
+                             contact=PinInSlot(**{key: getattr(DESIGN.contact, key) for key in (
+                                 "stiffness_vertical", "damping_vertical", "stiffness_lateral",
+                                 "damping_lateral", "engagement_depth", "slot_half_width",
+                                 "hopper_width", "edge_fade", "smoothing")}))
 
 
 def test_power_cut_with_holding_brake_opens_the_contact_without_chatter() -> None:

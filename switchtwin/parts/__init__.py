@@ -2,8 +2,10 @@
 
 - :mod:`~switchtwin.parts.drive`: DC motor, compliant gearhead and cam inertia;
 - :mod:`~switchtwin.parts.cam`: cam profiles (the pin's kinematics);
-- contact laws of a cam pin on a rail node: :mod:`~switchtwin.parts.pin_in_slot`
-  (default), :mod:`~switchtwin.parts.paper_contact` (the paper's literal law);
+- contact laws of a cam pin on a rail node: :mod:`~switchtwin.parts.hopper_walls`
+  (default: the hopper's floor and slot walls, forces from a potential),
+  :mod:`~switchtwin.parts.pin_in_slot` (the earlier law),
+  :mod:`~switchtwin.parts.paper_contact` (the paper's literal law);
 - :mod:`~switchtwin.parts.deck` (unilateral support) and
   :mod:`~switchtwin.parts.hopper` (the link between two rails' nodes);
 - :mod:`~switchtwin.parts.smooth`: the smooth one-sided functions they share.
