@@ -563,8 +563,11 @@ class SwitchSystem:
                 pins[2 * con.ports[0]], pins[2 * con.ports[0] + 1] = py, pz
         lifted = pins.copy()
         lifted[1::2] = np.maximum(lifted[1::2], 0.0)
+        # Nearest first: the last step's equilibrium, then the rails on their decks under
+        # the pins, the pins themselves, and the rails' free sag (from which a root finder
+        # can reach another solution of a bounded contact: pins through a hopper's side).
         starts = [] if start_ports is None else [start_ports]
-        starts += [gravity_u, pins, lifted]
+        starts += [lifted, pins, gravity_u]
         # Accepted: 1 nm (a hundredth of the fast path's absolute tolerance on the nodes;
         # with eight bearers on stiff decks the root finder stalls near 0.7 nm), or the
         # round-off of the largest port displacement (the residual is a difference of
@@ -585,10 +588,9 @@ class SwitchSystem:
                     break
             if best[0] < tolerance:
                 break
-            # The last step's equilibrium is kept if its next step converges to within ten
-            # times the tolerance: from a far start (the rails' free sag) the root finder
-            # can reach another solution of a bounded contact (pins through a hopper's side).
-            if k == 0 and start_ports is not None and best[0] < 10.0 * tolerance:
+            # The nearest start's solution is kept if it converges to within ten times the
+            # tolerance, rather than another solution from farther.
+            if k == 0 and best[0] < 10.0 * tolerance:
                 tolerance *= 10.0
                 break
         if best[0] >= tolerance:
