@@ -578,15 +578,22 @@ class SwitchSystem:
                 pins[2 * con.ports[0]], pins[2 * con.ports[0] + 1] = py, pz
         lifted = pins.copy()
         lifted[1::2] = np.maximum(lifted[1::2], 0.0)
+        # Nearest first: the last step's equilibrium, then the rails on their decks under
+        # the pins, the pins themselves, and the rails' free sag (from which a root finder
+        # can reach another solution of a bounded contact: pins through a hopper's side).
         starts = [] if start_ports is None else [start_ports]
-        starts += [gravity_u, pins, lifted]
+        starts += [lifted, pins, gravity_u]
         # Accepted: 1 nm (a hundredth of the fast path's absolute tolerance on the nodes;
         # with eight bearers on stiff decks the root finder stalls near 0.7 nm), or the
         # round-off of the largest port displacement (the residual is a difference of
         # tens of mm).
         tolerance = 1e-6 + 1e-8 * 1e3 * max(np.abs(start).max() for start in starts)
         best = None
-        for start in starts:
+        for k, start in enumerate(starts):
+            # MINPACK's difference step is relative (1.5e-8 |u|), absolute only where u is
+            # exactly 0: a port that is zero to round-off (a mirror-symmetric lateral port
+            # at rest, ~1e-16 m) would get a 1e-24 m step and a zero Jacobian column.
+            start = np.where(np.abs(start) < 1e-12, 0.0, start)
             for method in ("hybr", "lm"):
                 solution = root(residual, start, method=method, options={"xtol": 1e-14})
                 error = np.abs(residual(solution.x)).max()
@@ -595,6 +602,11 @@ class SwitchSystem:
                 if error < tolerance:
                     break
             if best[0] < tolerance:
+                break
+            # The nearest start's solution is kept if it converges to within ten times the
+            # tolerance, rather than another solution from farther.
+            if k == 0 and best[0] < 10.0 * tolerance:
+                tolerance *= 10.0
                 break
         if best[0] >= tolerance:
             raise SwitchtwinError(f"no static equilibrium found with the cams at "
