@@ -82,15 +82,13 @@ def _run(arguments: argparse.Namespace) -> int:
     from switchtwin.fast import FastSettings
     from switchtwin.report import case_study_to_dict, render_case_study
     from switchtwin.scenarios import BUNDLED, load_scenario
-    from switchtwin.simulate import LEDGER_TOLERANCES, SolverSettings
+    from switchtwin.simulate import SolverSettings
 
     design = load_design(arguments.design)
     names = arguments.scenario or list(BUNDLED)
     scenarios = [load_scenario(name) for name in names]
-    tolerances = LEDGER_TOLERANCES if arguments.fast_tolerances == "ledger" else {}
     settings = SolverSettings(rtol=arguments.rtol, output_step=arguments.output_step,
-                              path=arguments.path,
-                              fast=FastSettings(method=arguments.method, **tolerances))
+                              path=arguments.path, fast=FastSettings(method=arguments.method))
     if arguments.path == "fast" and not arguments.json:
         from switchtwin.fast import compile_kernels
 
@@ -391,10 +389,6 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--method", choices=("auto", "ros2", "ros34pw2"), default="auto",
                      help="the fast path's W-method: ROS34PW2 while every drive is powered "
                      "and reads its angle, else ROS2 (auto, default), or one of them")
-    run.add_argument("--fast-tolerances", choices=("ledger", "default"), default="ledger",
-                     help="the fast path's tolerances: those at which the energy ledger "
-                     "closes within 0.5 %% (ledger, default: atol_scale 20, rate_factor 1) or "
-                     "the fast path's own defaults (atol_scale 50, rate_factor 10)")
     run.add_argument("--rtol", type=float, default=1e-5,
                      help="relative tolerance of the reference solver (default 1e-5)")
     run.add_argument("--output-step", type=float, default=2e-3,

@@ -38,7 +38,10 @@ PATHS = ("fast", "reference")
 #: 0.11 %, for 1.2 / 2.3 / 2.0x the defaults' steps (861 / 9435 / 6784 against 701 / 4180 /
 #: 3396); atol_scale 10: -0.012 / +0.048 / +0.021 % for 1.4 / 3.0 / 2.8x.  The reference
 #: path (Radau, rtol 1e-5) closes to 0.002 %.  Sampling at 0.5 ms instead of 2 ms changes
-#: none of these by more than 0.002 % (the quadrature is not what is left).
+#: none of these by more than 0.002 % (the quadrature is not what is left).  They are the
+#: fast path's defaults (:class:`FastSettings`): with the hopper-walls contact, fitted cams
+#: and one motor constant the earlier defaults also missed the fast path's agreement with
+#: the reference (0.01 deg, 0.05 A) on a jammed cam, a runaway and a random topology.
 LEDGER_TOLERANCES = {"atol_scale": 20.0, "rate_factor": 1.0}
 
 

@@ -174,7 +174,8 @@ def test_over_current_trip_opens_the_drive_after_its_time() -> None:
         assert tripped, events
         moment = float(tripped[0].split(" at ")[1].split(" s")[0])
         assert abs(moment - (first + 0.02)) <= 1.5e-3        # the first crossing, sampled at 1 ms
-        assert np.all(current[result.time > moment + 1e-9] == 0.0)
+        # (the event's time is printed to 0.1 ms: its samples lie within that of it)
+        assert np.all(current[result.time > moment + 1e-4] == 0.0)
     patient = with_drive(trip_current=6.0, trip_time=10.0)
     assert "over-current" not in run_scenario(patient, forward()).result.attrs["events"]
 
@@ -190,12 +191,17 @@ def test_power_loss_terminal_models(terminal) -> None:
     current = result.signal("current", drive="B1M1")[after]
     speed = result.signal("motor_speed", drive="B1M1")[after]
     if terminal == "short":
-        # Once the powered current has decayed (L / R = 5 ms: after 30 ms), the generated
-        # current opposes the speed wherever the motor turns.
-        settled = result.time[after] > 1.8 + 0.03
-        moving = settled & (np.abs(speed) > 5.0)
-        assert moving.sum() > 100
-        assert np.all(current[moving] * speed[moving] < 0.0)
+        # Shorted, the motor is a generator into its own resistance: it takes mechanical
+        # power (K_b i w_M < 0 on the whole) and, once the powered current has decayed
+        # (L / R = 5 ms: after 30 ms), its current stays within what the back EMF drives
+        # through R, K_b max|w_M| / R (L di/dt = -R i - K_b w_M).
+        p = DESIGN.drive_parameters("B1M1")
+        time = result.time[after]
+        generated = np.trapezoid(p.back_emf_constant * current * speed, time)
+        assert generated < -1.0
+        settled = time > 1.8 + 0.03
+        limit = p.back_emf_constant * np.abs(speed).max() / p.resistance
+        assert np.abs(current[settled]).max() <= limit
         assert np.abs(current).max() > 1.0
     else:
         before = result.signal("current", drive="B1M1")[~after][-1]

@@ -74,16 +74,22 @@ class FastSettings:
     ``rate_factor`` and ``current_factor``), the first step of each segment [s], the
     most steps one segment may try (a guard against dynamics that switch faster than
     they can be resolved), and whether to integrate a symmetric switch (identical rails
-    and drive pairs, symmetric mode and state) on its symmetric half."""
+    and drive pairs, symmetric mode and state) on its symmetric half.
+
+    The defaults (``atol_scale`` 20, ``rate_factor`` 1) are those at which a run's energy
+    ledger closes within 0.5 % and the fast path meets its agreement with the reference
+    (0.01 deg, 0.05 A) on every fault case and random topology the tests hold it to
+    (:data:`switchtwin.simulate.LEDGER_TOLERANCES`); the earlier 50 and 10 took 1.2-2.3x
+    fewer steps and missed both on some runs."""
 
     rtol: float = 1e-3
-    atol_scale: float = 50.0
+    atol_scale: float = 20.0
     max_step: float | None = None
     initial_step: float = 1e-5
     jacobian_every: int | None = None
     max_steps: int = 1_000_000
     symmetry: bool = True
-    rate_factor: float = 10.0
+    rate_factor: float = 1.0
     current_factor: float = 10.0
     method: str = "auto"
     filtered_error: bool | None = None
