@@ -193,6 +193,7 @@ class Design:
     motor_constants: str = "consistent"
     cam_fit: str = "none"
     lateral_shape: tuple[tuple[str, str, float], ...] = ()
+    lateral_flexibility: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
         if not self.rails:
@@ -253,14 +254,41 @@ class Design:
         return bearer.cam_radius, vertical
 
     def fitted_lateral_radius(self, bearer: str, rail: str) -> float:
-        """The lateral cam radius [m] at ``bearer`` on ``rail`` that puts its throw on the
-        rail's lateral bending shape through the rail's first bearer's throw: that radius
-        times the shape's ratio (:func:`lateral_shape`)."""
+        """The lateral cam radius [m] at ``bearer`` on ``rail`` that puts the rail's node
+        there on the rail's lateral bending shape through the first bearer's throw: that
+        radius times the shape's ratio (:func:`lateral_shape`), and at the first bearer
+        half the slot's give under the force that holds the rails thrown.
+
+        The shape is the rail's under a lateral force at its first bearer alone, so only
+        that bearer's pins carry a lateral force at the end of the throw: the rails' own
+        holding force, 2 r / c for each rail on the bearer (c its lateral flexibility
+        there, :func:`lateral_flexibility`), shared by the bearer's drives.  A pin in the
+        slot gives ``slot_clearance + F / stiffness_lateral`` under F (the contact law's
+        lateral spring), so its crank throws that much further and the node lands on the
+        throw whatever the slot's stiffness."""
         for name, on, ratio in self.lateral_shape:
             if (name, on) == (bearer, rail):
                 first = next(b for b in self.bearers if rail in b.rails)
-                return first.cam_radius * ratio
+                radius = first.cam_radius * ratio
+                if name == first.name:
+                    radius += 0.5 * self.slot_give(first)
+                return radius
         raise InputError("bearer", bearer, f"a bearer on rail {rail}")
+
+    def slot_give(self, bearer: Bearer) -> float:
+        """How far [m] a pin at ``bearer`` sits from its node when the rails are held at
+        the first bearer's throw (the fitted cams' allowance; 0 without a lateral slot
+        stiffness or off the rails' first bearers)."""
+        flexibility = dict(self.lateral_flexibility)
+        holding = sum(2 * bearer.cam_radius / flexibility[r] for r in bearer.rails
+                      if r in flexibility
+                      and next(b for b in self.bearers if r in b.rails).name == bearer.name)
+        drives = [d for d in self.drives if d.bearer == bearer.name]
+        stiffness = getattr(self.contact, "stiffness_lateral", 0.0)
+        if not drives or holding == 0.0 or stiffness <= 0.0:
+            return 0.0
+        clearance = getattr(self.contact, "slot_clearance", 0.0)
+        return clearance + holding / len(drives) / stiffness
 
     def rail_design(self, name: str) -> RailDesign:
         for spec in self.rails:
@@ -295,6 +323,23 @@ def lateral_shape(rails: tuple[RailSpec, ...], bearers: tuple[Bearer, ...]
         shapes += [(b.name, spec.name, float(np.interp(b.position, rail.positions, lateral))
                     / tip) for b in on]
     return tuple(shapes)
+
+
+def lateral_flexibility(rails: tuple[RailSpec, ...], bearers: tuple[Bearer, ...]
+                        ) -> tuple[tuple[str, float], ...]:
+    """Each rail's lateral flexibility [m/N] at its first bearer: the FE rail's static
+    lateral deflection there under 1 N there (no self-weight)."""
+    out = []
+    for spec in rails:
+        on = [b for b in bearers if spec.name in b.rails]
+        if not on:
+            continue
+        rail = spec.rail.build()
+        deflection = rail.static([PointForce(x=on[0].position, lateral=1.0)],
+                                 self_weight=False)
+        out.append((spec.name, float(np.interp(on[0].position, rail.positions,
+                                               np.asarray(deflection.lateral)))))
+    return tuple(out)
 
 
 _SECTION_KEYS = {
@@ -683,9 +728,10 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
                              f"{bearer.cam_radius / MM:g} mm)")
     drives = _drives(drive_entries, bearers, drive, cam_clearance, motor_constants)
     shape = lateral_shape(rails, bearers) if cam_fit == "lateral" else ()
+    flexibility = lateral_flexibility(rails, bearers) if cam_fit == "lateral" else ()
     return Design(name, rail, bearers, cam_clearance, drive, brake, contact, deck, hopper,
                   ModelOptions(basis, low_modes), controllers, default_controller, source,
-                  rails, drives, motor_constants, cam_fit, shape)
+                  rails, drives, motor_constants, cam_fit, shape, flexibility)
 
 
 def _stops_and_protection(top: Table, drive: DriveParameters) -> DriveParameters:

@@ -11,10 +11,10 @@ Truths used:
   5 % of what the paper's cams lock in there;
 - the run's throw at B1 against the static equilibrium with every cam at 180 deg (a
   root solve of the same contact law, no integration), to 0.02 mm; and the throw
-  against the paper's 133.2 +- 0.2 mm for slot stiffnesses 1e7 and 1e8 N/m.  At 1e6 N/m
-  no cam fit reaches +- 0.2 mm: the slots must carry the rails' own holding force
-  (1.73 kN for both rails) and deflect 0.6 mm under it at B1 (the throw is 132.60 mm,
-  inside the requirement's +- 1 mm, where the paper's cams give 131.64 mm, outside);
+  against the paper's 133.2 +- 0.2 mm for slot stiffnesses 1e6, 1e7 and 1e8 N/m: the
+  slots carry the rails' own holding force (1.73 kN for both rails at B1), and the fit
+  lets B1's cranks throw the slot's give under it further (0.43 mm more radius at
+  1e6 N/m), where the paper's cams give 131.64 mm at 1e6 N/m, outside;
 - with B1's power lost mid-throw the tip is held where it should be, and with B1's pins
   released below their walls (cams turned on to 200 deg) B2 and B3 alone hold the tip
   within 0.6 mm of the throw, where the paper's cams pull it 3.2 mm short.
@@ -86,14 +86,24 @@ def test_fitted_lateral_semi_axes_follow_the_rail_and_vertical_ones_the_lifts() 
         lateral, vertical = FITTED.cam_radii(spec)
         x = bearer.position
         shape = x * x * (3 * length - x) / (2 * length**3)
-        assert lateral == pytest.approx(FITTED.bearers[0].cam_radius * shape, rel=5e-4)
+        # At B1 the crank also throws the slot's give under the rails' holding force: the
+        # cantilever's tip stiffness 3 E I / L^3 times the throw, per pin, over the slot's
+        # lateral stiffness.
+        first = FITTED.bearers[0]
+        section = FITTED.rail.section
+        tip = 3 * section.youngs_modulus * section.inertia_lateral / length**3
+        give = (tip * 2 * first.cam_radius / FITTED.contact.stiffness_lateral
+                if bearer.name == first.name else 0.0)
+        assert FITTED.slot_give(bearer) == pytest.approx(give, rel=1e-3, abs=1e-12)
+        assert lateral == pytest.approx(first.cam_radius * shape + give / 2, rel=5e-4)
         assert vertical == bearer.cam_radius
         assert PAPER.cam_radii(PAPER.drive_spec(spec.name)) == (bearer.cam_radius,) * 2
     throws = {name: (cam, shape) for name, cam, shape in lateral_fit(FITTED)}
     assert 1e3 * throws["B2"][0] == pytest.approx(115.1, abs=0.05)
     assert 1e3 * throws["B3"][0] == pytest.approx(97.3, abs=0.05)
-    for cam, shape in throws.values():
-        assert cam == pytest.approx(shape, rel=1e-12)
+    for name, (cam, shape) in throws.items():
+        give = FITTED.slot_give(FITTED.bearer(name))
+        assert cam - give == pytest.approx(shape, rel=1e-12)
     paper = {name: (cam, shape) for name, cam, shape in lateral_fit(PAPER)}
     assert 1e3 * paper["B2"][0] == pytest.approx(112.4) and 1e3 * paper["B3"][0] == 94.4
 
@@ -120,9 +130,8 @@ def test_throw_at_b1_with_fitted_cams(stiffness) -> None:
     scale = max(abs(f) for f in balance.values())
     for bearer, force in forces.items():
         assert force == pytest.approx(balance[bearer], abs=0.01 * scale), bearer
-    assert abs(throw - THROW) <= 1e-3                       # the requirement, at every k
+    assert abs(throw - THROW) <= 2e-4                       # at every slot stiffness
     if stiffness >= 1e7:
-        assert abs(throw - THROW) <= 2e-4
         for bearer in ("B2", "B3"):
             assert abs(forces[bearer]) <= 0.05 * abs(paper_forces[bearer])
     else:
