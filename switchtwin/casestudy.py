@@ -124,6 +124,34 @@ FAILURE_NOTE = ("a failed drive here resists only by gearhead friction (and, in 
                 "paper's failed cam seems to stop and load the others")
 
 
+def _failure_note(run: ScenarioRun) -> str:
+    """What the failed drives of a run did over its first move, from the run: where the
+    rails dragged their cams, what they absorbed (the energy ledger), against what the
+    healthy drives drew; and the paper's reading (a failed cam that stops)."""
+    result, scenario = run.result, run.scenario
+    start, end = scenario.first_command, scenario.forward_end
+    window = (result.time >= start) & (result.time <= end)
+    failed = [d for d in result.drives
+              if np.all(result.signal("current", drive=d)[window][-5:] == 0.0)
+              and np.abs(result.signal("current", drive=d)[window]).max() > 0.0]
+    if not failed:
+        return FAILURE_NOTE
+    time = result.time[window]
+    cut = min(float(time[np.flatnonzero(result.signal("current", drive=d)[window])[-1]])
+              for d in failed)
+    ledger = result.energy(cut, end)
+    absorbed = {d: -sum(v for k, v in ledger.part(d).items()
+                        if k in ("cam_work",)) for d in failed}
+    moves = ", ".join(
+        f"{d} dragged to {math.degrees(result.signal('cam_angle', drive=d)[window][-1]):.1f} "
+        f"deg, taking {absorbed[d]:+.1f} J from the rails" for d in failed)
+    return (f"from the cut at {cut:.2f} s the failed drives are dragged along by the slots "
+            f"({moves}; brakes {ledger.total('brake'):.1f} J, gearhead friction of all drives "
+            f"{ledger.total('gearhead_coulomb'):.1f} J) while the healthy drives draw "
+            f"{ledger.drawn:.1f} J and return {ledger.returned:.1f} J to the supply, so they "
+            f"carry little extra; the paper's failed cam seems to stop and load the others")
+
+
 def lateral_fit(design: Design) -> list[tuple[str, float, float]]:
     """Each bearer's cam throw against the rail's own lateral shape through the first
     bearer's throw (the FE rail's static deflection under a lateral force there, no
@@ -213,14 +241,15 @@ def _comparisons(scenario: Scenario, metrics: ThrowMetrics, duration: float,
                 tracking=math.degrees(max(first.tracking_error.values(), default=math.nan))
                 if first else math.nan)
             if scenario.faults:
-                note += "; and " + FAILURE_NOTE
+                note += "; and " + (_failure_note(run) if run is not None else FAILURE_NOTE)
         rows.append(("settling time [s]", settling, paper.settling, note))
     if (paper.peak_current is not None and paper.peak_current_drive is not None
             and paper.peak_current_drive in metrics.peak_current):
         peak = metrics.peak_current[paper.peak_current_drive]
         note = ""
         if abs(_relative(peak, paper.peak_current)) > EXPLAIN_ABOVE:
-            note = (FAILURE_NOTE if scenario.faults or run is None else _current_note(run))
+            note = (FAILURE_NOTE if run is None
+                    else _failure_note(run) if scenario.faults else _current_note(run))
         elif not scenario.faults and run is not None:
             note = _current_note(run)          # the lateral forces the motors carry, always
         rows.append((f"peak current {paper.peak_current_drive} [A]", peak,
