@@ -1,4 +1,10 @@
-"""The switch as an FMI 2.0 co-simulation FMU, run in this process by fmpy.
+"""The switch as an FMI 2.0 co-simulation FMU, run by fmpy in a pytest process of its own.
+
+pythonfmu's FMU binary hosts its Python slave in the interpreter of the process that
+loads it; loaded into the test session's own interpreter it left the heap corrupted for
+later tests (segfaults in garbage collection and in Matplotlib, in about every second
+full run, after every FMU test had passed).  So this module runs only in a child process
+that ``tests/test_fmu_isolated.py`` starts (``SWITCHTWIN_FMU_CHILD=1``).
 
 A 4-s forward throw (command at 1 s, 0 -> 180 deg over the controller's 1.6 s) at
 1-ms communication steps: with ``--inputs commands`` it agrees with run_scenario;
@@ -14,6 +20,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+import os  # noqa: E402
+
+if os.environ.get("SWITCHTWIN_FMU_CHILD") != "1":
+    pytest.skip("run in a process of its own by tests/test_fmu_isolated.py",
+                allow_module_level=True)
 fmpy = pytest.importorskip("fmpy")
 pytest.importorskip("pythonfmu")
 
