@@ -118,20 +118,47 @@ class StateEvents:
         self.log.append((t, label))
         return mode, x, label
 
-    def settle(self, mode, x: NDArray):
-        """Stick every braked, unpowered, slipping motor that is at rest and can be held;
-        forget the timers of unpowered drives.  Returns (mode, x)."""
+    def settle(self, t: float, mode, x: NDArray):
+        """Make the mode agree with the state at a segment's start ``t`` [s], for every
+        guard by its level (an integrator stops at the first crossing only, and a drive
+        whose guard crossed at the same instant, a twin drive, or one already beyond at a
+        scheduled event, would otherwise never see its event): a powered drive beyond a
+        limit switch is cut, one over the trip level without a timer starts one (and one under
+        it stops its timer), a stuck
+        brake over its capacity slips, and a slipping braked motor slower than the
+        regularisation speed within the capacity sticks.  Forgets the timers of unpowered
+        drives.  Returns (mode, x, label: what changed, or None)."""
         for d in list(self.deadlines):
             if not mode.powered[d]:
                 del self.deadlines[d]
-        candidates = np.flatnonzero(~mode.powered & mode.brake_engaged & ~mode.stuck)
-        if candidates.size:
-            guards = self.guards(mode, x)
-            for d in candidates:
-                if guards[d, protection.STICK] <= 0.0:
-                    mode, x = self._stick(mode, x, int(d))
-                    self.log.append((math.nan, f"brake holds {self._name(int(d))}"))
-        return mode, x
+        guards = self.guards(mode, x)
+        changed = []
+        beyond = [d for d in range(guards.shape[0])
+                  if mode.powered[d] and guards[d, protection.LIMIT] <= 0.0]
+        if beyond:
+            mode, x = cut(self.system, mode, x, beyond)
+            changed += [f"limit switch {self._name(d)}" for d in beyond]
+        for d in range(guards.shape[0]):
+            over = mode.powered[d] and guards[d, protection.CURRENT] > 0.0
+            if over and d not in self.deadlines:
+                self.deadlines[d] = t + self.system.assembly.units[d].parameters.trip_time
+            elif not over:
+                self.deadlines.pop(d, None)
+        guards = self.guards(mode, x)
+        for d in range(guards.shape[0]):
+            if mode.powered[d] or not mode.brake_engaged[d]:
+                continue
+            if mode.stuck[d] and guards[d, protection.SLIP] < 0.0:
+                stuck = mode.stuck.copy()
+                stuck[d] = False
+                mode = replace(mode, stuck=stuck)
+                changed.append(f"brake slips {self._name(d)}")
+            elif not mode.stuck[d] and guards[d, protection.STICK] <= 0.0:
+                mode, x = self._stick(mode, x, d)
+                changed.append(f"brake holds {self._name(d)}")
+        for label in changed:
+            self.log.append((t, label))
+        return mode, x, ("; ".join(changed) or None)
 
     def crossings(self, before: NDArray, after: NDArray) -> NDArray:
         """Which guards' change from ``before`` to ``after`` (D, N_GUARDS) is an event."""

@@ -189,7 +189,7 @@ class StateWatch(Protocol):
 
     def trip(self, t: float, mode: Any, x: NDArray) -> tuple[Any, NDArray, str | None]: ...
 
-    def settle(self, mode: Any, x: NDArray) -> tuple[Any, NDArray]: ...
+    def settle(self, t: float, mode: Any, x: NDArray) -> tuple[Any, NDArray, str | None]: ...
 
 
 def _first_crossing(watch: StateWatch, mode: Any, before: NDArray, after: NDArray,
@@ -254,7 +254,9 @@ def integrate(system: HybridSystem, initial_state: NDArray, initial_mode: Any,
                 mode, x, tripped = watch.trip(start, mode, x)
                 if tripped:
                     label, changed = tripped, True
-            mode, x = watch.settle(mode, x)
+            mode, x, settled = watch.settle(start, mode, x)
+            if settled:                          # (the state before: the last segment's end)
+                label, changed = settled, True
         end = next((b for b in boundaries if b > start), None)
         if end is None:
             break

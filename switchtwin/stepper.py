@@ -166,7 +166,7 @@ class Stepper:
         while True:
             if self.events.next_deadline() <= t + 1e-12:
                 self.mode, state, _ = self.events.trip(t, self.mode, state)
-            self.mode, state = self.events.settle(self.mode, state)
+            self.mode, state, _ = self.events.settle(t, self.mode, state)
             target = min(end, max(self.events.next_deadline(), t + 1e-12))
             packed, drifts = self.mode.packed()
             count, step = wmethod.integrate_segment(

@@ -166,14 +166,21 @@ def test_over_current_trip_opens_the_drive_after_its_time() -> None:
     design = with_drive(trip_current=6.0, trip_time=0.02)
     result = run_scenario(design, forward()).result
     events = result.attrs["events"]
-    assert "over-current trip" in events
-    for drive in ("B1M1",):
+    over = [d for d in result.drives
+            if np.abs(result.signal("current", drive=d)).max() > 6.0]
+    assert "B1M1" in over and "B1M2" in over            # twins: they cross together
+    for drive in over:
         current = result.signal("current", drive=drive)
-        first = result.time[np.argmax(np.abs(current) > 6.0)]
         tripped = [e for e in events.split("; ") if "over-current trip" in e and drive in e]
-        assert tripped, events
+        assert tripped, (drive, events)
         moment = float(tripped[0].split(" at ")[1].split(" s")[0])
-        assert abs(moment - (first + 0.02)) <= 1.5e-3        # the first crossing, sampled at 1 ms
+        # The trip comes 20 ms after the current last rose above 6 A (a current hovering
+        # at the level restarts the timer each time it dips under it), to the 1-ms samples.
+        above = np.abs(current) > 6.0
+        rises = result.time[1:][above[1:] & ~above[:-1]]
+        start = rises[rises < moment][-1]
+        assert np.all(above[(result.time >= start) & (result.time < moment - 1e-4)])
+        assert abs(moment - (start + 0.02)) <= 1.5e-3
         # (the event's time is printed to 0.1 ms: its samples lie within that of it)
         assert np.all(current[result.time > moment + 1e-4] == 0.0)
     patient = with_drive(trip_current=6.0, trip_time=10.0)
@@ -230,5 +237,11 @@ def test_the_brake_holds_without_creep_and_slips_above_its_capacity() -> None:
     assert holding.max() > 0.05 * capacity                 # it does hold something
     weak = dataclasses.replace(DESIGN, drive=dataclasses.replace(
         DRIVE, brake_torque=0.1 * holding.max()), drives=())
-    slipped = run_scenario(weak, scenario).result.attrs["events"]
-    assert "brake slips B1M1" in slipped or "brake holds B1M1" not in slipped, slipped
+    weak_run = run_scenario(weak, scenario).result
+    slipped = weak_run.attrs["events"]
+    assert "brake slips B1M1" in slipped, slipped
+    slip = float([e for e in slipped.split("; ") if e.startswith("brake slips B1M1")][0]
+                 .split(" at ")[1].split(" s")[0])
+    motor = weak_run.signal("motor_angle", drive="B1M1")
+    later = weak_run.time > slip + 1e-3
+    assert np.ptp(motor[later]) > 0.0                      # it moved once it slipped

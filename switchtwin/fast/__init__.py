@@ -276,7 +276,9 @@ class FastPath:
                 mode, x, tripped = watch.trip(start, mode, x)
                 if tripped:
                     label, applied = tripped, True
-            mode, x = watch.settle(mode, x)
+            mode, x, settled = watch.settle(start, mode, x)
+            if settled:                          # (the state before: the last segment's end)
+                label, applied = settled, True
             end = next((b for b in boundaries if b > start), None)
             if end is None:
                 break
