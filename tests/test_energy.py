@@ -86,6 +86,11 @@ def test_ledger_closes_on_every_scenario_fast_path(fast_runs, name) -> None:
     assert ledger.made == 0.0                              # one motor constant makes nothing
     assert ledger.energy_consistent
     assert abs(ledger.relative_residual) < CLOSURE
+    # Also against the net energy supplied over the whole run (drawn minus returned by
+    # back-driven motors; measured 0.20 / 0.30 / 0.26 %), the stricter reading of the
+    # closure (a return throw's net can be near 0, so moves are judged by what they draw).
+    assert ledger.supplied > 0.1 * ledger.drawn
+    assert abs(ledger.residual) < CLOSURE * ledger.supplied
     moves = command_windows(run.scenario.commands, float(run.result.time[-1]))
     assert len(moves) == 2
     for _, start, end in moves:
