@@ -18,7 +18,7 @@ fault makes it.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,13 +40,14 @@ INPUT_KINDS = ("commands", "voltages")
 @dataclass(frozen=True)
 class StepperState:
     """A saved state of a :class:`Stepper` (time [s], state vector, mode, inputs, last
-    step [s])."""
+    step [s], pending over-current trips: drive -> deadline [s])."""
 
     time: float
     state: NDArray
     mode: DriveMode
     inputs: NDArray
     step: float
+    deadlines: dict[int, float] = field(default_factory=dict)
 
 
 class Stepper:
@@ -96,11 +97,12 @@ class Stepper:
     def save(self) -> StepperState:
         """The present state, to :meth:`restore` later."""
         return StepperState(self.time, self.state.copy(), self.mode, self.inputs.copy(),
-                            self._step)
+                            self._step, dict(self.events.deadlines))
 
     def restore(self, saved: StepperState) -> None:
         self.time, self.state = saved.time, saved.state.copy()
         self.mode, self.inputs, self._step = saved.mode, saved.inputs.copy(), saved.step
+        self.events.deadlines = dict(saved.deadlines)
 
     # -- inputs --------------------------------------------------------------------------
     def set_commands(self, angles: NDArray, at: float | None = None) -> None:
