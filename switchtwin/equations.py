@@ -496,8 +496,8 @@ def guards(x, sw, mode, out):
             if mode[d, STUCK_] > 0.5:
                 out[d, protection.SLIP] = holding
             else:
-                out[d, protection.STICK] = protection.stick_guard(p[WEPS_], x[s[U_WM]],
-                                                                  holding)
+                out[d, protection.STICK] = protection.stick_guard(
+                    p[WEPS_], x[s[U_WM]], holding, drive_part.brake_capacity(p[TC_], p[TB_]))
 
 
 @njit(cache=True, error_model="numpy", inline="always")

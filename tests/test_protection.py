@@ -100,9 +100,11 @@ def test_crossing_rules() -> None:
     assert protection.crossed(protection.STICK, 2.0, -1.0)
     assert not protection.crossed(protection.STICK, -0.5, 1.0)   # a slip from rest
     # Stick: slower than the regularisation speed and within the capacity, both.
-    assert protection.stick_guard(0.5, 0.2, 1.0) < 0.0
-    assert protection.stick_guard(0.5, 0.2, -0.1) > 0.0
-    assert protection.stick_guard(0.5, 0.8, 1.0) > 0.0
+    assert protection.stick_guard(0.5, 0.2, 1.0, 10.0) < 0.0
+    assert protection.stick_guard(0.5, 0.2, -0.1, 10.0) > 0.0
+    assert protection.stick_guard(0.5, 0.8, 1.0, 10.0) > 0.0
+    # Hysteresis: within 2 % of the capacity a slipping shaft is not held again.
+    assert protection.stick_guard(0.5, 0.2, 0.1, 10.0) > 0.0
 
 
 def test_protection_values_are_checked() -> None:

@@ -12,9 +12,10 @@ sign change is an event (:mod:`switchtwin.events` says what each event does):
   (:func:`switchtwin.parts.drive.brake_capacity`, :func:`~switchtwin.parts.drive.holding_torque`);
   falling through 0 the brake lets go and the shaft slips;
 - **stick** (a braked, unpowered motor that slips):
-  ``max(|omega_M| - omega_eps, |holding torque| - capacity)``; falling through 0 the
-  shaft is slower than the friction law's regularisation speed omega_eps and the
-  torque on it is within the brake's capacity, so the brake holds it again (below
+  ``max(|omega_M| - omega_eps, |holding torque| - 0.98 capacity)``; falling through 0
+  the shaft is slower than the friction law's regularisation speed omega_eps and the
+  torque on it is within the brake's capacity (with 2 % hysteresis), so the brake holds
+  it again (below
   omega_eps the regularised slip law would let it creep at
   ``omega_eps atanh(T / capacity)``: that is the creep this event removes).
 
@@ -50,12 +51,19 @@ def slip_guard(capacity, holding):
     return capacity - abs(holding)
 
 
+#: A slipping shaft is held again only under this fraction of the brake's capacity
+#: (hysteresis: a holding torque that hovers at the capacity cannot make the brake
+#: stick and slip at every step).
+STICK_BELOW = 0.98
+
+
 @njit(cache=True, error_model="numpy")
-def stick_guard(friction_speed, motor_speed, slip):
+def stick_guard(friction_speed, motor_speed, slip, capacity):
     """> 0 while a slipping, braked shaft cannot be held: faster than the regularisation
-    speed [rad/s], or under more torque than the brake holds (``slip`` is
-    :func:`slip_guard`'s value)."""
-    return max(abs(motor_speed) - friction_speed, -slip)
+    speed [rad/s], or under more than :data:`STICK_BELOW` of the torque the brake holds
+    (``slip`` is :func:`slip_guard`'s value, ``capacity`` the brake's [N m])."""
+    return max(abs(motor_speed) - friction_speed,
+               (1.0 - STICK_BELOW) * capacity - slip)
 
 
 @njit(cache=True, error_model="numpy")
