@@ -6,7 +6,9 @@ integrator stops at the first crossing and calls :meth:`StateEvents.handle`, whi
 maps the drives' mode and the state:
 
 - a **limit switch** or an **over-current trip** opens the drive (open circuit,
-  its current set to 0, its brake engaged if the design has one);
+  its current set to 0, its brake engaged if the design has one); a limit switch
+  opens the direction of travel only: the next command that moves the cam back
+  re-arms its drive (:meth:`StateEvents.rearm`);
 - the over-current guard only starts and stops the trip's timer: the trip itself
   is a deadline (:meth:`StateEvents.next_deadline`) that the integrator stops at;
 - a braked motor **sticks** (held at rest, omega_M = 0) where it turns slower than
@@ -62,6 +64,15 @@ class StateEvents:
         self.system = system
         self.deadlines: dict[int, float] = {}
         self.log: list[tuple[float, str]] = []
+        #: Drives a limit switch has cut, and the side (+1: beyond the top of the travel,
+        #: -1: below its bottom): the switch opens the direction of travel only, so the
+        #: next command that moves the cam back re-arms the drive (:meth:`rearm`).
+        self.limited: dict[int, float] = {}
+        #: Drives re-armed while still beyond their limit switch (moving back): not cut
+        #: again until they are inside the travel.
+        self.returning: set[int] = set()
+        command = getattr(system.controller, "command", None)
+        self._steps = tuple(getattr(command, "steps", ()))
 
     def _name(self, drive: int) -> str:
         return self.system.drive_names[drive]
@@ -80,6 +91,7 @@ class StateEvents:
                 self.deadlines.pop(drive, None)
             return mode, x, None
         if guard == protection.LIMIT:
+            self._note_limit(drive, x)
             mode, x = cut(self.system, mode, x, [drive])
             label = f"limit switch {name}"
         elif guard == protection.SLIP:
@@ -93,6 +105,50 @@ class StateEvents:
             self.deadlines.pop(drive, None)
         self.log.append((t, label))
         return mode, x, label
+
+    def _note_limit(self, drive: int, x: NDArray) -> None:
+        from switchtwin.parts.drive import CAM_ANGLE
+
+        angle = float(x[self.system.layout.unit_state[drive, CAM_ANGLE]])
+        self.limited[drive] = 1.0 if angle > 0.5 * math.pi else -1.0
+
+    def next_rearm(self, t: float) -> float:
+        """The next command step after ``t`` [s] while a limit switch has cut a drive (the
+        moment it may re-arm it), else inf: the integrators end a segment there."""
+        if not self.limited:
+            return math.inf
+        return min((moment for moment, _ in self._steps if moment > t + 1e-12),
+                   default=math.inf)
+
+    def rearm(self, t: float, mode, x: NDArray):
+        """At a command step starting at ``t``: give power back to each drive a limit
+        switch cut whose new command moves its cam back inside the travel (its cascade's
+        integrators restart from 0).  Returns (mode, x, label or None)."""
+        step = next((angle for moment, angle in self._steps if abs(moment - t) <= 1e-12),
+                    None)
+        if step is None or not self.limited:
+            return mode, x, None
+        from switchtwin.parts.drive import CAM_ANGLE
+
+        back = [d for d, side in self.limited.items()
+                if side * (step - float(x[self.system.layout.unit_state[d, CAM_ANGLE]])) < 0.0]
+        if not back:
+            return mode, x, None
+        powered, engaged = mode.powered.copy(), mode.brake_engaged.copy()
+        stuck, terminal = mode.stuck.copy(), mode.terminal.copy()
+        x = x.copy()
+        for d in back:
+            del self.limited[d]
+            self.returning.add(d)
+            powered[d], engaged[d], stuck[d], terminal[d] = True, False, False, 0
+            for k in range(5, 8):
+                index = self.system.layout.unit_state[d, k]
+                if index >= 0:
+                    x[index] = 0.0
+        label = "limit switch re-armed " + "+".join(self._name(d) for d in back)
+        self.log.append((t, label))
+        return (replace(mode, powered=powered, brake_engaged=engaged, stuck=stuck,
+                        terminal=terminal), x, label)
 
     def _stick(self, mode, x: NDArray, drive: int):
         stuck = mode.stuck.copy()
@@ -133,9 +189,13 @@ class StateEvents:
                 del self.deadlines[d]
         guards = self.guards(mode, x)
         changed = []
+        self.returning -= {d for d in self.returning if guards[d, protection.LIMIT] > 0.0}
         beyond = [d for d in range(guards.shape[0])
-                  if mode.powered[d] and guards[d, protection.LIMIT] <= 0.0]
+                  if mode.powered[d] and guards[d, protection.LIMIT] <= 0.0
+                  and d not in self.returning]
         if beyond:
+            for d in beyond:
+                self._note_limit(d, x)
             mode, x = cut(self.system, mode, x, beyond)
             changed += [f"limit switch {self._name(d)}" for d in beyond]
         for d in range(guards.shape[0]):

@@ -187,6 +187,10 @@ class StateWatch(Protocol):
 
     def next_deadline(self) -> float: ...
 
+    def next_rearm(self, t: float) -> float: ...
+
+    def rearm(self, t: float, mode: Any, x: NDArray) -> tuple[Any, NDArray, str | None]: ...
+
     def trip(self, t: float, mode: Any, x: NDArray) -> tuple[Any, NDArray, str | None]: ...
 
     def settle(self, t: float, mode: Any, x: NDArray) -> tuple[Any, NDArray, str | None]: ...
@@ -254,14 +258,19 @@ def integrate(system: HybridSystem, initial_state: NDArray, initial_mode: Any,
                 mode, x, tripped = watch.trip(start, mode, x)
                 if tripped:
                     label, changed = tripped, True
+            mode, x, rearmed = watch.rearm(start, mode, x)
+            if rearmed:
+                label, changed = rearmed, True
             mode, x, settled = watch.settle(start, mode, x)
             if settled:                          # (the state before: the last segment's end)
                 label, changed = settled, True
         end = next((b for b in boundaries if b > start), None)
         if end is None:
             break
-        if watch is not None and start < watch.next_deadline() < end:
-            end = watch.next_deadline()
+        if watch is not None:
+            deadline = min(watch.next_deadline(), watch.next_rearm(start))
+            if start < deadline < end:
+                end = deadline
         if changed or not times:
             sample(start, x)
         changed = False

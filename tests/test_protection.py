@@ -247,3 +247,18 @@ def test_the_brake_holds_without_creep_and_slips_above_its_capacity() -> None:
     motor = weak_run.signal("motor_angle", drive="B1M1")
     later = weak_run.time > slip + 1e-3
     assert np.ptp(motor[later]) > 0.0                      # it moved once it slipped
+
+
+def test_a_limit_switch_opens_only_the_direction_of_travel() -> None:
+    """The frozen-sensor drive cut beyond the top of its travel is re-armed by the return
+    command at 6 s (a limit switch opens the outward direction only): it then carries
+    current again and its cam comes back inside the travel."""
+    scenario = dataclasses.replace(load_scenario("normal"),
+                                   faults=(SensorFreeze("B1M1", 1.5),))
+    result = run_scenario(DESIGN, scenario).result
+    events = result.attrs["events"]
+    assert "limit switch B1M1 at" in events and "limit switch re-armed B1M1 at 6.0000 s" in events
+    after = result.time > 6.0 + 1e-9
+    assert np.abs(result.signal("current", drive="B1M1")[after]).max() > 1.0
+    angle = result.signal("cam_angle", drive="B1M1")
+    assert angle[after][-1] < DRIVE.limit_high - 0.1

@@ -276,13 +276,16 @@ class FastPath:
                 mode, x, tripped = watch.trip(start, mode, x)
                 if tripped:
                     label, applied = tripped, True
+            mode, x, rearmed = watch.rearm(start, mode, x)
+            if rearmed:
+                label, applied = rearmed, True
             mode, x, settled = watch.settle(start, mode, x)
             if settled:                          # (the state before: the last segment's end)
                 label, applied = settled, True
             end = next((b for b in boundaries if b > start), None)
             if end is None:
                 break
-            deadline = watch.next_deadline()
+            deadline = min(watch.next_deadline(), watch.next_rearm(start))
             if start < deadline < end:
                 end = deadline
             packed, drifts = mode.packed()
