@@ -262,7 +262,7 @@ class Design:
         The shape is the rail's under a lateral force at its first bearer alone, so only
         that bearer's pins carry a lateral force at the end of the throw: the rails' own
         holding force, 2 r / c for each rail on the bearer (c its lateral flexibility
-        there, :func:`lateral_flexibility`), shared by the bearer's drives.  A pin in the
+        there, :func:`lateral_statics`), shared by the bearer's drives.  A pin in the
         slot gives ``slot_clearance + F / stiffness_lateral`` under F (the contact law's
         lateral spring), so its crank throws that much further and the node lands on the
         throw whatever the slot's stiffness."""
@@ -303,14 +303,15 @@ def default_drives(bearers: tuple[Bearer, ...]) -> tuple[DriveSpec, ...]:
                  for b in bearers for k, rail in enumerate(b.rails))
 
 
-def lateral_shape(rails: tuple[RailSpec, ...], bearers: tuple[Bearer, ...]
-                  ) -> tuple[tuple[str, str, float], ...]:
-    """The rail's own lateral bending shape at each bearer on it, relative to its first
-    bearer: (bearer, rail, v(x_b) / v(x_first)) for a lateral force at the first bearer
-    (the FE rail's static deflection, no self-weight, which does not load it laterally).
-    Cams whose throws follow this shape hold the rail where it would be under the first
-    bearer's throw alone, so the other bearers' slots lock in no lateral force."""
-    shapes = []
+def lateral_statics(rails: tuple[RailSpec, ...], bearers: tuple[Bearer, ...]
+                    ) -> tuple[tuple[tuple[str, str, float], ...], tuple[tuple[str, float], ...]]:
+    """From one FE static solve per rail (a lateral 1 N at its first bearer, no
+    self-weight, which does not load it laterally): the rail's own lateral bending shape
+    at each bearer on it relative to its first bearer, (bearer, rail, v(x_b) / v(x_first)),
+    and its lateral flexibility at the first bearer, (rail, v(x_first) [m/N]).  Cams whose
+    throws follow the shape hold the rail where it would be under the first bearer's
+    throw alone, so the other bearers' slots lock in no lateral force."""
+    shapes, flexibilities = [], []
     for spec in rails:
         on = [b for b in bearers if spec.name in b.rails]
         if not on:
@@ -322,24 +323,14 @@ def lateral_shape(rails: tuple[RailSpec, ...], bearers: tuple[Bearer, ...]
         tip = float(np.interp(on[0].position, rail.positions, lateral))
         shapes += [(b.name, spec.name, float(np.interp(b.position, rail.positions, lateral))
                     / tip) for b in on]
-    return tuple(shapes)
+        flexibilities.append((spec.name, tip))
+    return tuple(shapes), tuple(flexibilities)
 
 
-def lateral_flexibility(rails: tuple[RailSpec, ...], bearers: tuple[Bearer, ...]
-                        ) -> tuple[tuple[str, float], ...]:
-    """Each rail's lateral flexibility [m/N] at its first bearer: the FE rail's static
-    lateral deflection there under 1 N there (no self-weight)."""
-    out = []
-    for spec in rails:
-        on = [b for b in bearers if spec.name in b.rails]
-        if not on:
-            continue
-        rail = spec.rail.build()
-        deflection = rail.static([PointForce(x=on[0].position, lateral=1.0)],
-                                 self_weight=False)
-        out.append((spec.name, float(np.interp(on[0].position, rail.positions,
-                                               np.asarray(deflection.lateral)))))
-    return tuple(out)
+def lateral_shape(rails: tuple[RailSpec, ...], bearers: tuple[Bearer, ...]
+                  ) -> tuple[tuple[str, str, float], ...]:
+    """The rails' own lateral bending shape at their bearers (:func:`lateral_statics`)."""
+    return lateral_statics(rails, bearers)[0]
 
 
 _SECTION_KEYS = {
@@ -727,8 +718,7 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
                              f"smaller than every cam radius (bearers[{index}] has "
                              f"{bearer.cam_radius / MM:g} mm)")
     drives = _drives(drive_entries, bearers, drive, cam_clearance, motor_constants)
-    shape = lateral_shape(rails, bearers) if cam_fit == "lateral" else ()
-    flexibility = lateral_flexibility(rails, bearers) if cam_fit == "lateral" else ()
+    shape, flexibility = lateral_statics(rails, bearers) if cam_fit == "lateral" else ((), ())
     return Design(name, rail, bearers, cam_clearance, drive, brake, contact, deck, hopper,
                   ModelOptions(basis, low_modes), controllers, default_controller, source,
                   rails, drives, motor_constants, cam_fit, shape, flexibility)

@@ -161,6 +161,26 @@ class StateEvents:
         """The earliest pending trip [s] (inf: none)."""
         return min(self.deadlines.values(), default=math.inf)
 
+    def at_segment_start(self, t: float, mode, x: NDArray):
+        """Everything due at a segment's start ``t`` [s], in order: trips whose deadline has
+        come (:meth:`trip`), drives a command re-arms (:meth:`rearm`), and the mode made to
+        agree with every guard's level (:meth:`settle`).  Returns (mode, x, label of what
+        changed, or None)."""
+        labels = []
+        if self.next_deadline() <= t + 1e-12:
+            mode, x, label = self.trip(t, mode, x)
+            labels.append(label)
+        mode, x, label = self.rearm(t, mode, x)
+        labels.append(label)
+        mode, x, label = self.settle(t, mode, x)
+        labels.append(label)
+        return mode, x, "; ".join(label for label in labels if label) or None
+
+    def next_stop(self, t: float) -> float:
+        """Where a segment from ``t`` [s] must end at the latest: a trip's deadline or a
+        command step that may re-arm a drive (inf: none)."""
+        return min(self.next_deadline(), self.next_rearm(t))
+
     def trip(self, t: float, mode, x: NDArray):
         """Trip every drive whose deadline is due at ``t``: (mode, x, label)."""
         due = sorted(d for d, moment in self.deadlines.items() if moment <= t + 1e-12)

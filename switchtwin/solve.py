@@ -181,19 +181,13 @@ class StateWatch(Protocol):
 
     def crossed(self, guard: int, before: float, after: float) -> bool: ...
 
-
     def handle(self, guard: int, index: int, t: float, mode: Any, x: NDArray
                ) -> tuple[Any, NDArray, str | None]: ...
 
-    def next_deadline(self) -> float: ...
+    def at_segment_start(self, t: float, mode: Any, x: NDArray
+                         ) -> tuple[Any, NDArray, str | None]: ...
 
-    def next_rearm(self, t: float) -> float: ...
-
-    def rearm(self, t: float, mode: Any, x: NDArray) -> tuple[Any, NDArray, str | None]: ...
-
-    def trip(self, t: float, mode: Any, x: NDArray) -> tuple[Any, NDArray, str | None]: ...
-
-    def settle(self, t: float, mode: Any, x: NDArray) -> tuple[Any, NDArray, str | None]: ...
+    def next_stop(self, t: float) -> float: ...
 
 
 def _first_crossing(watch: StateWatch, mode: Any, before: NDArray, after: NDArray,
@@ -254,23 +248,14 @@ def integrate(system: HybridSystem, initial_state: NDArray, initial_mode: Any,
             mode, x = event.apply(mode, x)
             label, changed = event.label, True
         if watch is not None:
-            if watch.next_deadline() <= start + 1e-12:
-                mode, x, tripped = watch.trip(start, mode, x)
-                if tripped:
-                    label, changed = tripped, True
-            mode, x, rearmed = watch.rearm(start, mode, x)
-            if rearmed:
-                label, changed = rearmed, True
-            mode, x, settled = watch.settle(start, mode, x)
-            if settled:                          # (the state before: the last segment's end)
-                label, changed = settled, True
+            mode, x, happened = watch.at_segment_start(start, mode, x)
+            if happened:                         # (the state before: the last segment's end)
+                label, changed = happened, True
         end = next((b for b in boundaries if b > start), None)
         if end is None:
             break
-        if watch is not None:
-            deadline = min(watch.next_deadline(), watch.next_rearm(start))
-            if start < deadline < end:
-                end = deadline
+        if watch is not None and start < watch.next_stop(start) < end:
+            end = watch.next_stop(start)
         if changed or not times:
             sample(start, x)
         changed = False

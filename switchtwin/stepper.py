@@ -166,10 +166,8 @@ class Stepper:
         arrays = guard_arrays(self.system)
         step = min(self._step, duration)
         while True:
-            if self.events.next_deadline() <= t + 1e-12:
-                self.mode, state, _ = self.events.trip(t, self.mode, state)
-            self.mode, state, _ = self.events.settle(t, self.mode, state)
-            target = min(end, max(self.events.next_deadline(), t + 1e-12))
+            self.mode, state, _ = self.events.at_segment_start(t, self.mode, state)
+            target = min(end, max(self.events.next_stop(t), t + 1e-12))
             packed, drifts = self.mode.packed()
             count, step = wmethod.integrate_segment(
                 t, target, state, step, np.zeros(0), np.zeros((0, state.size)), 0, rtol,

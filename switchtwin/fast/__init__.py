@@ -272,22 +272,14 @@ class FastPath:
                 event = pending.pop(0)
                 mode, x = event.apply(mode, x)
                 label, applied = event.label, True
-            if watch.next_deadline() <= start + 1e-12:
-                mode, x, tripped = watch.trip(start, mode, x)
-                if tripped:
-                    label, applied = tripped, True
-            mode, x, rearmed = watch.rearm(start, mode, x)
-            if rearmed:
-                label, applied = rearmed, True
-            mode, x, settled = watch.settle(start, mode, x)
-            if settled:                          # (the state before: the last segment's end)
-                label, applied = settled, True
+            mode, x, changed = watch.at_segment_start(start, mode, x)
+            if changed:                          # (the state before: the last segment's end)
+                label, applied = changed, True
             end = next((b for b in boundaries if b > start), None)
             if end is None:
                 break
-            deadline = min(watch.next_deadline(), watch.next_rearm(start))
-            if start < deadline < end:
-                end = deadline
+            if start < watch.next_stop(start) < end:
+                end = watch.next_stop(start)
             packed, drifts = mode.packed()
             half = settings.symmetry and self.symmetric(x, packed, drifts)
             if half:
