@@ -4,9 +4,10 @@
                                                   [--repeats 7] [--seeds 0 3 7 11]
 
 For each candidate error control of ROS34PW2, the W-method of healthy segments
-(its own relative tolerance and ``atol_scale``, :data:`switchtwin.fast.METHOD_TOLERANCES`,
-and the shared :class:`switchtwin.fast.FastSettings` fields ``rate_factor``,
-``current_factor``, ``jacobian_every``; ROS2 keeps its own), it runs the three bundled
+(its own relative tolerance, ``atol_scale`` and ``current_factor``,
+:data:`switchtwin.fast.METHOD_TOLERANCES`, and the shared
+:class:`switchtwin.fast.FastSettings` fields ``rate_factor``, ``jacobian_every``; ROS2
+keeps its own), it runs the three bundled
 scenarios and a few of the random topologies of ``tests/test_topology.py`` (2-s throws,
 every bearer powered, at that test's rtol 3e-4), and records:
 
@@ -49,22 +50,24 @@ from switchtwin.simulate import SolverSettings
 REFERENCE = SolverSettings(path="reference", rtol=1e-5, output_step=1e-3)
 #: The speed issue's tolerances.
 CAM_ANGLE_DEG, CURRENT_A, SETTLING_S = 0.01, 0.05, 5e-3
-#: Candidates: (label, ROS34PW2's (rtol, atol_scale), FastSettings changes).  The first
-#: is the earlier default, the one marked "chosen" the default now.
+#: Candidates: (label, ROS34PW2's (rtol, atol_scale, current_factor), FastSettings
+#: changes).  The one marked "chosen" is the default now; the earlier defaults were
+#: 1e-3 / x20 / x10 and then 1e-3 / x60 / x10.
 CANDIDATES = [
-    ("rtol 1e-3, atol x20 (earlier)", (1e-3, 20.0), {}),
-    ("rtol 2e-3, atol x20", (2e-3, 20.0), {}),
-    ("rtol 3e-3, atol x20", (3e-3, 20.0), {}),
-    ("rtol 5e-3, atol x20", (5e-3, 20.0), {}),
-    ("rtol 1e-3, atol x30", (1e-3, 30.0), {}),
-    ("rtol 1e-3, atol x40", (1e-3, 40.0), {}),
-    ("rtol 1e-3, atol x60 (chosen)", (1e-3, 60.0), {}),
-    ("rtol 1e-3, atol x100", (1e-3, 100.0), {}),
-    ("rtol 1e-3, atol x150", (1e-3, 150.0), {}),
-    ("rtol 2e-3, atol x40", (2e-3, 40.0), {}),
-    ("rtol 3e-3, atol x40", (3e-3, 40.0), {}),
-    ("rtol 1e-3, atol x20, W kept 2 steps", (1e-3, 20.0), {"jacobian_every": 2}),
-    ("rtol 1e-3, atol x20, rates x3", (1e-3, 20.0), {"rate_factor": 3.0}),
+    ("rtol 1e-3, atol x20, currents x10 (first)", (1e-3, 20.0, 10.0), {}),
+    ("rtol 2e-3, atol x20, currents x10", (2e-3, 20.0, 10.0), {}),
+    ("rtol 3e-3, atol x20, currents x10", (3e-3, 20.0, 10.0), {}),
+    ("rtol 1e-3, atol x40, currents x10", (1e-3, 40.0, 10.0), {}),
+    ("rtol 1e-3, atol x60, currents x10 (earlier)", (1e-3, 60.0, 10.0), {}),
+    ("rtol 1e-3, atol x60, currents x20", (1e-3, 60.0, 20.0), {}),
+    ("rtol 1e-3, atol x60, currents x30 (chosen)", (1e-3, 60.0, 30.0), {}),
+    ("rtol 1e-3, atol x60, currents x50", (1e-3, 60.0, 50.0), {}),
+    ("rtol 1e-3, atol x60, currents x100", (1e-3, 60.0, 100.0), {}),
+    ("rtol 1e-3, atol x100, currents x10", (1e-3, 100.0, 10.0), {}),
+    ("rtol 1e-3, atol x150, currents x10", (1e-3, 150.0, 10.0), {}),
+    ("rtol 2e-3, atol x40, currents x10", (2e-3, 40.0, 10.0), {}),
+    ("rtol 1e-3, atol x60, currents x30, W kept 2 steps", (1e-3, 60.0, 30.0),
+     {"jacobian_every": 2}),
 ]
 
 
@@ -130,9 +133,10 @@ def main(argv: list[str]) -> int:
             continue
         if hasattr(fast_path, "METHOD_TOLERANCES"):
             fast_path.METHOD_TOLERANCES["ros34pw2"] = own
-        elif own != (1e-3, 20.0):            # an earlier checkout: one default for both
+        elif own != (1e-3, 20.0, 10.0):      # an earlier checkout: one default for both
             continue
-        entry = {"ros34pw2": {"rtol": own[0], "atol_scale": own[1]}, "settings": changes,
+        entry = {"ros34pw2": {"rtol": own[0], "atol_scale": own[1], "current_factor": own[2]},
+                 "settings": changes,
                  "cases": {}}
         for name, design, scenario, rtol, timed in all_cases:
             fast = FastSettings(**changes)

@@ -42,7 +42,9 @@ PATHS = ("fast", "reference")
 #: fast path's defaults (:class:`FastSettings`): with the hopper-walls contact, fitted cams
 #: and one motor constant the earlier defaults also missed the fast path's agreement with
 #: the reference (0.01 deg, 0.05 A) on a jammed cam, a runaway and a random topology.
-LEDGER_TOLERANCES = {"atol_scale": 20.0, "rate_factor": 1.0}
+#: (The currents' absolute tolerance is ``current_factor`` 10 times the others', as it
+#: was when these were measured; ROS34PW2's own default is 30 since.)
+LEDGER_TOLERANCES = {"atol_scale": 20.0, "rate_factor": 1.0, "current_factor": 10.0}
 
 
 @dataclass(frozen=True)

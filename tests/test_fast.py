@@ -241,13 +241,17 @@ def test_each_method_has_its_own_tolerances_unless_given() -> None:
     default = FastSettings()
     for method in wmethod.W_METHODS:
         assert default.tolerances_for(method) == METHOD_TOLERANCES[method]
-    given = FastSettings(rtol=2e-4, atol_scale=3.0)
-    assert all(given.tolerances_for(m) == (2e-4, 3.0) for m in wmethod.W_METHODS)
+    given = FastSettings(rtol=2e-4, atol_scale=3.0, current_factor=7.0)
+    assert all(given.tolerances_for(m) == (2e-4, 3.0, 7.0) for m in wmethod.W_METHODS)
     fast = FastPath(SwitchSystem(DESIGN, build_controller(DESIGN, forward())))
     atol, rtol = fast.tolerances(FastSettings(), "ros34pw2")
-    base_atol = fast.system.absolute_tolerance(METHOD_TOLERANCES["ros34pw2"][1])
+    _, atol_scale, current_factor = METHOD_TOLERANCES["ros34pw2"]
+    base_atol = fast.system.absolute_tolerance(atol_scale)
     angles = fast.system.layout.unit_state[:, [1, 3]].ravel()
     np.testing.assert_array_equal(atol[angles], base_atol[angles])
+    currents = fast.system.layout.unit_state[:, 0]
+    np.testing.assert_allclose(atol[currents], current_factor * base_atol[currents],
+                               rtol=1e-15)
     assert np.all(rtol[angles] == 0.0)
     assert rtol.max() == METHOD_TOLERANCES["ros34pw2"][0]
 

@@ -40,18 +40,25 @@ class NotSupportedError(SwitchtwinError):
 
 
 #: Each W-method's own settings: accepted steps W is kept for, whether the error
-#: estimate is filtered, and the largest step [s].  Measured on the bundled scenarios
+#: estimate is filtered, the largest step [s], and whether its stages use df/dt.  Measured on the bundled scenarios
 #: against the reference: ROS2's order-1 estimate is filtered so that the stiff,
 #: decaying components do not count, and a W 3 steps old costs it little; steps over
 #: 0.05 s double its current errors.  ROS34PW2 with W kept for 3 steps rejects 586 of
 #: 1568 tries in ``normal`` (mostly the second step on a W, the current loop answering a
 #: load change), with a fresh W 91 of 790; filtering its estimate hides current errors
 #: (0.08 A against 0.01 A); 0.25-s steps through the holds cost it no accuracy.
-METHOD_DEFAULTS = {"ros2": (3, True, 0.05), "ros34pw2": (1, False, 0.25)}
+#: df/dt: a W-method keeps its order for any W, so W may leave out the time column of
+#: the autonomous system's Jacobian (the command's df/dt) and the stages their gamma_i h
+#: df/dt.  ROS34PW2 without it takes 701 + 66 steps in ``normal`` against 691 + 67 at the
+#: same accuracy (0.0004 deg, 0.0066 A from the reference) and saves the units' second
+#: pass at every step's end (0.6 us of 14.8 per attempt); ROS2 needs it: without it,
+#: ``bearer1-fails`` takes 36 310 steps against 7 948 (measured).
+METHOD_DEFAULTS = {"ros2": (3, True, 0.05, True), "ros34pw2": (1, False, 0.25, False)}
 #: Each W-method's own error control where :class:`FastSettings` leaves it: (relative
-#: tolerance, scale on the system's absolute tolerances).  See :class:`FastSettings`
-#: for how they were chosen (``benchmarks/work_precision.py``).
-METHOD_TOLERANCES = {"ros2": (1e-3, 20.0), "ros34pw2": (1e-3, 60.0)}
+#: tolerance, scale on the system's absolute tolerances, further scale on the
+#: currents').  See :class:`FastSettings` for how they were chosen
+#: (``benchmarks/work_precision.py``).
+METHOD_TOLERANCES = {"ros2": (1e-3, 20.0, 10.0), "ros34pw2": (1e-3, 60.0, 30.0)}
 METHODS = ("auto", *wmethod.W_METHODS)
 
 
@@ -76,38 +83,42 @@ class FastSettings:
     (I - gamma h W)^-1) and ``max_step`` (the largest step [s]) default to the method's
     own (:data:`METHOD_DEFAULTS`).
 
-    ``rtol`` (relative tolerance) and ``atol_scale`` (a scale on the system's absolute
-    tolerances, :meth:`SwitchSystem.absolute_tolerance`; see :meth:`FastPath.tolerances`,
-    with ``rate_factor`` and ``current_factor``) default to the method's own
-    (:data:`METHOD_TOLERANCES`); given here, they apply to both methods.  The rest: the
-    first step of each segment [s], the most steps one segment may try (a guard against
-    dynamics that switch faster than they can be resolved), and whether to integrate a
-    symmetric switch (identical rails and drive pairs, symmetric mode and state) on its
-    symmetric half.
+    ``rtol`` (relative tolerance), ``atol_scale`` (a scale on the system's absolute
+    tolerances, :meth:`SwitchSystem.absolute_tolerance`) and ``current_factor`` (a further
+    scale on the currents'; see :meth:`FastPath.tolerances`, with ``rate_factor``)
+    default to the method's own (:data:`METHOD_TOLERANCES`); given here, they apply to
+    both methods.  The rest: the first step of each segment [s], the most steps one
+    segment may try (a guard against dynamics that switch faster than they can be
+    resolved), and whether to integrate a symmetric switch (identical rails and drive
+    pairs, symmetric mode and state) on its symmetric half.
 
-    The defaults.  ROS2 keeps rtol 1e-3, ``atol_scale`` 20 and ``rate_factor`` 1, at
-    which a run's energy ledger closes within 0.5 % and the fast path meets its agreement
-    with the reference (0.01 deg, 0.05 A) on every fault case the tests hold it to
-    (:data:`switchtwin.simulate.LEDGER_TOLERANCES`; the earlier ``atol_scale`` 50 and
-    ``rate_factor`` 10 took 1.2-2.3x fewer steps and missed both on some runs).
-    ROS34PW2, which runs the healthy segments, takes rtol 1e-3 and ``atol_scale`` 60,
-    chosen by a work-precision study (``benchmarks/work_precision.py``, its output
-    ``benchmarks/work_precision.json``: steps and largest differences from the
-    reference, Radau at rtol 1e-5, on the three bundled scenarios and four of the random
-    topologies of ``tests/test_topology.py``, and the ledger's residual).  Against the
-    earlier 1e-3 / 20 it takes 691 + 67 rejected steps in ``normal`` instead of 848 + 97,
-    at 0.0005 deg and 0.0067 A from the reference (0.0005 deg, 0.011 A before; half the
-    speed issue's tolerances is 0.005 deg and 0.025 A), the ledger's residual -0.28 % of
-    the net energy supplied (-0.20 % before; the test's limit is 0.5 %);
-    ``bearer1-fails`` (ROS34PW2 until the cut) stays at 0.0030 deg and 0.011 A; the
-    random topologies at their test's rtol 3e-4 take 17-20 % fewer steps and stay within
-    0.005 deg and 0.014 A.  ``single-bearer`` runs on ROS2 throughout and does not
-    change: 0.12 deg (its unpowered, dragged B3 cams) and 0.060 A from the reference,
-    beyond the speed issue's tolerances at every setting of the study.  Rejected: rtol
-    3e-3 (652 + 85 steps, 0.019 A) leaves the ledger -0.74 % of the net supply, and rtol
-    2e-3 -0.46 %; ``atol_scale`` 150 doubles the current error of ``normal`` and of one
-    topology (0.025 A); keeping W for 2 accepted steps (``jacobian_every`` 2) rejects 575
-    of 1619 tries in ``normal``."""
+    The defaults.  ROS2 keeps rtol 1e-3, ``atol_scale`` 20, ``current_factor`` 10 and
+    ``rate_factor`` 1, at which a run's energy ledger closes within 0.5 % and the fast
+    path meets its agreement with the reference (0.01 deg, 0.05 A) on every fault case
+    the tests hold it to (:data:`switchtwin.simulate.LEDGER_TOLERANCES`; the earlier
+    ``atol_scale`` 50 and ``rate_factor`` 10 took 1.2-2.3x fewer steps and missed both
+    on some runs).  ROS34PW2, which runs the healthy segments and those whose drives were
+    unpowered from the start, takes rtol 1e-3, ``atol_scale`` 60 and ``current_factor``
+    30 (currents to 1.8 mA besides their 1e-3), chosen by a work-precision study
+    (``benchmarks/work_precision.py``, its output ``benchmarks/work_precision.json``:
+    steps and largest differences from the reference, Radau at rtol 1e-5, on the three
+    bundled scenarios and four of the random topologies of ``tests/test_topology.py``,
+    and the ledger's residual).  Measured there: ``normal`` 649 + 63 rejected steps at
+    0.0004 deg and 0.0079 A from the reference, the ledger's residual -0.07 % of the
+    energy drawn and -0.40 % of the net energy supplied (the test's limit is 0.5 %);
+    ``single-bearer`` 1068 + 116 steps, 0.039 deg (its unpowered, dragged B3 cams, whose
+    resting angle the assumed friction defines only to ~0.1 deg) and 0.024 A;
+    ``bearer1-fails`` (ROS34PW2 until the cut) 0.0031 deg and 0.010 A; the random
+    topologies at their test's rtol 3e-4 within 0.0035 deg and 0.021 A.  With the
+    currents' factor 10 (the earlier default) ``normal`` took 701 + 66 steps (0.0066 A,
+    -0.29 % of the net); 20 gave 665 + 63 steps but 0.051 A on ``single-bearer`` (its
+    dragged cams' currents move by a few hundredths of an ampere with any change of the
+    error control: 0.024-0.051 A over the study); 50 and 100 leave the ledger -0.47 and
+    -0.55 % of the net and double the current error of ``normal``.  Rejected besides:
+    rtol 2e-3 or 3e-3 (``single-bearer`` 0.037-0.048 deg, fewer steps saved than the
+    currents' factor), ``atol_scale`` 100-150 (``single-bearer`` 0.066-0.069 deg, 0.040-
+    0.049 A), keeping W for 2 accepted steps (``jacobian_every`` 2: 466 of 1278 tries
+    rejected in ``normal``)."""
 
     rtol: float | None = None
     atol_scale: float | None = None
@@ -117,7 +128,7 @@ class FastSettings:
     max_steps: int = 1_000_000
     symmetry: bool = True
     rate_factor: float = 1.0
-    current_factor: float = 10.0
+    current_factor: float | None = None
     method: str = "auto"
     filtered_error: bool | None = None
 
@@ -135,23 +146,26 @@ class FastSettings:
             require_int_range("solver.fast_jacobian_every", self.jacobian_every, 1, 1000)
         require_int_range("solver.fast_max_steps", self.max_steps, 1, 10**9)
         require_positive("solver.fast_rate_factor", self.rate_factor)
-        require_positive("solver.fast_current_factor", self.current_factor)
+        if self.current_factor is not None:
+            require_positive("solver.fast_current_factor", self.current_factor)
 
 
-    def tolerances_for(self, method: str) -> tuple[float, float]:
-        """(relative tolerance, ``atol_scale``) of ``method``: its own
+    def tolerances_for(self, method: str) -> tuple[float, float, float]:
+        """(relative tolerance, ``atol_scale``, ``current_factor``) of ``method``: its own
         (:data:`METHOD_TOLERANCES`) where these settings leave them."""
-        rtol, atol_scale = METHOD_TOLERANCES[method]
+        rtol, atol_scale, current_factor = METHOD_TOLERANCES[method]
         return (rtol if self.rtol is None else self.rtol,
-                atol_scale if self.atol_scale is None else self.atol_scale)
+                atol_scale if self.atol_scale is None else self.atol_scale,
+                current_factor if self.current_factor is None else self.current_factor)
 
-    def for_method(self, method: str) -> tuple[int, bool, float]:
-        """(accepted steps W is kept for, filtered error estimate, largest step [s]) of
-        ``method``: its own (:data:`METHOD_DEFAULTS`) where these settings leave them."""
-        keep, filtered, max_step = METHOD_DEFAULTS[method]
+    def for_method(self, method: str) -> tuple[int, bool, float, bool]:
+        """(accepted steps W is kept for, filtered error estimate, largest step [s],
+        stages with df/dt) of ``method``: its own (:data:`METHOD_DEFAULTS`) where these
+        settings leave them."""
+        keep, filtered, max_step, forcing = METHOD_DEFAULTS[method]
         return (keep if self.jacobian_every is None else self.jacobian_every,
                 filtered if self.filtered_error is None else self.filtered_error,
-                max_step if self.max_step is None else self.max_step)
+                max_step if self.max_step is None else self.max_step, forcing)
 
 
 class FastPath:
@@ -232,8 +246,8 @@ class FastPath:
 
         Absolute: the system's (10 nm and 1 um/s at the bearer nodes, 1 uA, 1 urad at the
         cam, ...) times ``atol_scale``, and ``current_factor`` times that on the currents
-        (5e-4 A by default: a current's error does not accumulate, and 1e-4 of a 5-A
-        current is what its relative tolerance asks anyway).  Relative: ``rtol``, except
+        (1.8 mA for ROS34PW2, 0.2 mA for ROS2 by default: a current's error does not
+        accumulate, and its relative tolerance asks 5 mA of a 5-A current anyway).  Relative: ``rtol``, except
         none on the motor and cam angles, whose error must be absolute (an angle's size
         says nothing of its accuracy), and ``rate_factor`` times looser on the rails'
         modal velocities, which are not what a run is judged by (measured: node
@@ -242,7 +256,7 @@ class FastPath:
         difference of ``single-bearer`` (0.048 -> 0.024 A) for 43 % more steps.
         """
         method = method or (settings.method if settings.method != "auto" else "ros2")
-        relative, atol_scale = settings.tolerances_for(method)
+        relative, atol_scale, current_factor = settings.tolerances_for(method)
         lay = self.system.layout
         atol = self.system.absolute_tolerance(atol_scale)
         rtol = np.full(lay.size, relative)
@@ -250,7 +264,7 @@ class FastPath:
         for v in lay.rail_v:
             atol[v] *= settings.rate_factor
             rtol[v] *= settings.rate_factor
-        atol[lay.unit_state[:, CURRENT]] *= settings.current_factor
+        atol[lay.unit_state[:, CURRENT]] *= current_factor
         return atol, rtol
 
     # -- integration --------------------------------------------------------------
@@ -351,13 +365,14 @@ class FastPath:
             method = self.method_for(settings, packed, initial_packed)
             methods.add(method)
             table, gamma, order = wmethod.W_METHODS[method]
-            keep, filtered, max_step = settings.for_method(method)
+            keep, filtered, max_step, forcing = settings.for_method(method)
             atol, rtol = tolerances[method]
             count, step = wmethod.integrate_segment(
                 start, end, x, settings.initial_step, local, states[row:row + local.size], 0,
                 rtol, atol, max_step, keep, settings.max_steps, self.packed, packed, drifts,
                 self.inputs, self.work, self.factors, stats, half, self.stops, table, gamma,
-                1.0 / order, filtered, guard_before, guard_after, guard_scratch, found)
+                1.0 / order, filtered, forcing, guard_before, guard_after, guard_scratch,
+                found)
             if count == -2:
                 raise SwitchtwinError(
                     f"the fast path tried {settings.max_steps} steps in [{start:g}, {end:g}] s "

@@ -31,8 +31,8 @@ and cam, the current loop) never limit the step; the error estimate does.
 A step attempt of ROS34PW2: three stage right-hand sides and four solves, one
 factorisation (W is refreshed after every accepted step, so every attempt factors),
 and at an accepted step's end the right-hand side and the local Jacobians in one
-pass over the parts, df/dt (the units once more, skipped where nothing depends on
-t) and the Hermite samples.  The unit blocks are inverted at factorisation
+pass over the parts, and the Hermite samples (ROS34PW2 leaves df/dt out of W, which a
+W-method may; ROS2 adds it, the units once more, where something depends on t).  The unit blocks are inverted at factorisation
 (Gauss-Jordan), so that each solve multiplies by them.
 
 Growth with the bearers B.  Each rail's Ritz basis holds one static shape per port
@@ -512,8 +512,8 @@ def _borrow_factors(fw):
 @njit(cache=True, error_model="numpy")
 def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, max_step,
                       jacobian_every, max_steps, sw, mode, drifts, inputs, work, fw, stats,
-                      half, stops, tableau, gamma, exponent, filtered, guard_before,
-                      guard_after, guard_scratch, event):
+                      half, stops, tableau, gamma, exponent, filtered, forcing,
+                      guard_before, guard_after, guard_scratch, event):
     """Integrate from ``t0`` to ``t1`` in place on ``y``, starting with step ``h``.
 
     ``half`` integrates a symmetric state on its symmetric half.  ``stops`` (sorted) are
@@ -529,7 +529,8 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
     it has LIMITED_ + 2 N entries) how many accepted steps each state limited, then how
     many rejections.  ``tableau`` is a method's table (:func:`w_method_table`) with its
     ``gamma``; ``exponent`` is 1 / (embedded order + 1), the step-size controller's;
-    ``filtered`` filters the error estimate through (I - gamma h W)^-1.
+    ``filtered`` filters the error estimate through (I - gamma h W)^-1; ``forcing``: the
+    stages use df/dt (a W-method may leave it out of W, keeping its order).
 
     State events: after each accepted step the drives' guards
     (:func:`switchtwin.equations.guards`, into ``guard_after``; ``guard_before`` holds
@@ -555,7 +556,8 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
     t = t0
     eq.rhs_and_jacobians(t, y, f0, sw, mode, drifts, inputs, work, half)
     stats[RHS_] += 1
-    forced = eq.time_derivative(t, y, f0, f_t, sw, mode, drifts, inputs, work, half)
+    forced = forcing and eq.time_derivative(t, y, f0, f_t, sw, mode, drifts, inputs, work,
+                                            half)
     stats[JACOBIANS_] += 1
     eq.guards(t, y, sw, mode, drifts, guard_before)
     factored_mu = -1.0
@@ -642,8 +644,8 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
             if age > 0:
                 eq.rhs_and_jacobians(t, y, f0, sw, mode, drifts, inputs, work, half)
                 stats[RHS_] += 1
-                forced = eq.time_derivative(t, y, f0, f_t, sw, mode, drifts, inputs, work,
-                                            half)
+                forced = forcing and eq.time_derivative(t, y, f0, f_t, sw, mode, drifts,
+                                                        inputs, work, half)
                 stats[JACOBIANS_] += 1
                 age = 0
                 factored_mu = -1.0
@@ -686,7 +688,8 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
         t = t_new
         age += 1
         if refresh:
-            forced = eq.time_derivative(t, y, f0, f_t, sw, mode, drifts, inputs, work, half)
+            forced = forcing and eq.time_derivative(t, y, f0, f_t, sw, mode, drifts, inputs,
+                                                    work, half)
             stats[JACOBIANS_] += 1
             age = 0
             factored_mu = -1.0
