@@ -50,8 +50,8 @@ from switchtwin.simulate import SolverSettings
 REFERENCE = SolverSettings(path="reference", rtol=1e-5, output_step=1e-3)
 #: The speed issue's tolerances.
 CAM_ANGLE_DEG, CURRENT_A, SETTLING_S = 0.01, 0.05, 5e-3
-#: Candidates: (label, ROS34PW2's (rtol, atol_scale, current_factor), FastSettings
-#: changes).  The one marked "chosen" is the default now; the earlier defaults were
+#: Candidates: (label, ROS34PW2's (rtol, atol_scale, current_factor[, step-size
+#: controller's safety factor, default 0.8]), FastSettings changes).  The one marked "chosen" is the default now; the earlier defaults were
 #: 1e-3 / x20 / x10 and then 1e-3 / x60 / x10.
 CANDIDATES = [
     ("rtol 1e-3, atol x20, currents x10 (first)", (1e-3, 20.0, 10.0), {}),
@@ -68,6 +68,9 @@ CANDIDATES = [
     ("rtol 2e-3, atol x40, currents x10", (2e-3, 40.0, 10.0), {}),
     ("rtol 1e-3, atol x60, currents x30, W kept 2 steps", (1e-3, 60.0, 30.0),
      {"jacobian_every": 2}),
+    ("rtol 1e-3, atol x60, currents x30, safety 0.85", (1e-3, 60.0, 30.0, 0.85), {}),
+    ("rtol 1e-3, atol x60, currents x30, safety 0.9", (1e-3, 60.0, 30.0, 0.9), {}),
+    ("rtol 1e-3, atol x60, currents x20, safety 0.9", (1e-3, 60.0, 20.0, 0.9), {}),
 ]
 
 
@@ -132,10 +135,15 @@ def main(argv: list[str]) -> int:
         if arguments.only and label not in arguments.only:
             continue
         if hasattr(fast_path, "METHOD_TOLERANCES"):
-            fast_path.METHOD_TOLERANCES["ros34pw2"] = own
-        elif own != (1e-3, 20.0, 10.0):      # an earlier checkout: one default for both
+            fast_path.METHOD_TOLERANCES["ros34pw2"] = own[:3]
+            defaults = fast_path.METHOD_DEFAULTS["ros34pw2"]
+            if len(defaults) > 4:
+                fast_path.METHOD_DEFAULTS["ros34pw2"] = (*defaults[:4],
+                                                         own[3] if len(own) > 3 else 0.8)
+        elif own[:3] != (1e-3, 20.0, 10.0):  # an earlier checkout: one default for both
             continue
-        entry = {"ros34pw2": {"rtol": own[0], "atol_scale": own[1], "current_factor": own[2]},
+        entry = {"ros34pw2": {"rtol": own[0], "atol_scale": own[1], "current_factor": own[2],
+                              "safety": own[3] if len(own) > 3 else 0.8},
                  "settings": changes,
                  "cases": {}}
         for name, design, scenario, rtol, timed in all_cases:

@@ -158,7 +158,7 @@ class Stepper:
         atol, rtol = self._tolerances
         table, gamma, order = wmethod.W_METHODS[self.settings.method
                                                 if self.settings.method != "auto" else "ros2"]
-        keep, filtered, max_step, forcing = self.settings.for_method(
+        keep, filtered, max_step, forcing, safety = self.settings.for_method(
             self.settings.method if self.settings.method != "auto" else "ros2")
         stats = np.zeros(wmethod.LIMITED_)
         state = np.array(self.state, dtype=float)
@@ -173,7 +173,7 @@ class Stepper:
                 t, target, state, step, np.zeros(0), np.zeros((0, state.size)), 0, rtol,
                 atol, max_step, keep, self.settings.max_steps, self.path.packed, packed,
                 drifts, self.inputs, self.path.work, self.path.factors, stats, False,
-                np.zeros(0), table, gamma, 1.0 / order, filtered, forcing, *arrays)
+                np.zeros(0), table, gamma, 1.0 / order, safety, filtered, forcing, *arrays)
             if count < 0 or not np.all(np.isfinite(state)):
                 raise SwitchtwinError(f"the fast path failed in [{self.time:g}, "
                                       f"{self.time + duration:g}] s")

@@ -40,7 +40,8 @@ class NotSupportedError(SwitchtwinError):
 
 
 #: Each W-method's own settings: accepted steps W is kept for, whether the error
-#: estimate is filtered, the largest step [s], and whether its stages use df/dt.  Measured on the bundled scenarios
+#: estimate is filtered, the largest step [s], whether its stages use df/dt, and the
+#: step-size controller's safety factor.  Measured on the bundled scenarios
 #: against the reference: ROS2's order-1 estimate is filtered so that the stiff,
 #: decaying components do not count, and a W 3 steps old costs it little; steps over
 #: 0.05 s double its current errors.  ROS34PW2 with W kept for 3 steps rejects 586 of
@@ -53,7 +54,7 @@ class NotSupportedError(SwitchtwinError):
 #: same accuracy (0.0004 deg, 0.0066 A from the reference) and saves the units' second
 #: pass at every step's end (0.6 us of 14.8 per attempt); ROS2 needs it: without it,
 #: ``bearer1-fails`` takes 36 310 steps against 7 948 (measured).
-METHOD_DEFAULTS = {"ros2": (3, True, 0.05, True), "ros34pw2": (1, False, 0.25, False)}
+METHOD_DEFAULTS = {"ros2": (3, True, 0.05, True, 0.8), "ros34pw2": (1, False, 0.25, False, 0.8)}
 #: Each W-method's own error control where :class:`FastSettings` leaves it: (relative
 #: tolerance, scale on the system's absolute tolerances, further scale on the
 #: currents').  See :class:`FastSettings` for how they were chosen
@@ -80,8 +81,9 @@ class FastSettings:
     friction) and takes 1094 steps against 11907 (measured).
     ``jacobian_every`` (how many accepted steps W, the local Jacobians, is kept for),
     ``filtered_error`` (whether the error estimate is filtered through
-    (I - gamma h W)^-1) and ``max_step`` (the largest step [s]) default to the method's
-    own (:data:`METHOD_DEFAULTS`).
+    (I - gamma h W)^-1), ``max_step`` (the largest step [s]) and ``safety`` (the step-size
+    controller's factor on error^(-1/(q+1)), q the embedded order) default to the
+    method's own (:data:`METHOD_DEFAULTS`).
 
     ``rtol`` (relative tolerance), ``atol_scale`` (a scale on the system's absolute
     tolerances, :meth:`SwitchSystem.absolute_tolerance`) and ``current_factor`` (a further
@@ -118,7 +120,9 @@ class FastSettings:
     rtol 2e-3 or 3e-3 (``single-bearer`` 0.037-0.048 deg, fewer steps saved than the
     currents' factor), ``atol_scale`` 100-150 (``single-bearer`` 0.066-0.069 deg, 0.040-
     0.049 A), keeping W for 2 accepted steps (``jacobian_every`` 2: 466 of 1278 tries
-    rejected in ``normal``)."""
+    rejected in ``normal``), a safety factor of 0.85 or 0.9 instead of 0.8 (708 and 686
+    tries in ``normal`` against 712, but its ledger -0.54 and -0.75 % of the net and
+    topology-11 0.024 and 0.050 A)."""
 
     rtol: float | None = None
     atol_scale: float | None = None
@@ -131,6 +135,7 @@ class FastSettings:
     current_factor: float | None = None
     method: str = "auto"
     filtered_error: bool | None = None
+    safety: float | None = None
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -145,6 +150,8 @@ class FastSettings:
         if self.jacobian_every is not None:
             require_int_range("solver.fast_jacobian_every", self.jacobian_every, 1, 1000)
         require_int_range("solver.fast_max_steps", self.max_steps, 1, 10**9)
+        if self.safety is not None and not 0.1 <= self.safety <= 1.0:
+            raise InputError("solver.fast_safety", self.safety, "a number in [0.1, 1]")
         require_positive("solver.fast_rate_factor", self.rate_factor)
         if self.current_factor is not None:
             require_positive("solver.fast_current_factor", self.current_factor)
@@ -158,14 +165,15 @@ class FastSettings:
                 atol_scale if self.atol_scale is None else self.atol_scale,
                 current_factor if self.current_factor is None else self.current_factor)
 
-    def for_method(self, method: str) -> tuple[int, bool, float, bool]:
+    def for_method(self, method: str) -> tuple[int, bool, float, bool, float]:
         """(accepted steps W is kept for, filtered error estimate, largest step [s],
-        stages with df/dt) of ``method``: its own (:data:`METHOD_DEFAULTS`) where these
-        settings leave them."""
-        keep, filtered, max_step, forcing = METHOD_DEFAULTS[method]
+        stages with df/dt, the step controller's safety factor) of ``method``: its own
+        (:data:`METHOD_DEFAULTS`) where these settings leave them."""
+        keep, filtered, max_step, forcing, safety = METHOD_DEFAULTS[method]
         return (keep if self.jacobian_every is None else self.jacobian_every,
                 filtered if self.filtered_error is None else self.filtered_error,
-                max_step if self.max_step is None else self.max_step, forcing)
+                max_step if self.max_step is None else self.max_step, forcing,
+                safety if self.safety is None else self.safety)
 
 
 class FastPath:
@@ -365,14 +373,14 @@ class FastPath:
             method = self.method_for(settings, packed, initial_packed)
             methods.add(method)
             table, gamma, order = wmethod.W_METHODS[method]
-            keep, filtered, max_step, forcing = settings.for_method(method)
+            keep, filtered, max_step, forcing, safety = settings.for_method(method)
             atol, rtol = tolerances[method]
             count, step = wmethod.integrate_segment(
                 start, end, x, settings.initial_step, local, states[row:row + local.size], 0,
                 rtol, atol, max_step, keep, settings.max_steps, self.packed, packed, drifts,
                 self.inputs, self.work, self.factors, stats, half, self.stops, table, gamma,
-                1.0 / order, filtered, forcing, guard_before, guard_after, guard_scratch,
-                found)
+                1.0 / order, safety, filtered, forcing, guard_before, guard_after,
+                guard_scratch, found)
             if count == -2:
                 raise SwitchtwinError(
                     f"the fast path tried {settings.max_steps} steps in [{start:g}, {end:g}] s "

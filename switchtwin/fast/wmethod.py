@@ -247,6 +247,22 @@ def invert_block(a, inverse, d, n):
                     inverse[d, i, j] -= factor * inverse[d, k, j]
 
 
+@njit(cache=True, error_model="numpy", fastmath=LINEAR_ALGEBRA_FASTMATH, inline="always")
+def _unit_factor(mu, unit_jac, unit_a, unit_inv, unit_w, d, n):
+    """Unit ``d``'s block: ``unit_inv[d]`` = (I - mu A_d)^-1 and ``unit_w[d]`` =
+    (I - mu A_d)^-1 mu a_d (its response to the load torque); ``n`` (the block's size)
+    is a constant where this is inlined."""
+    for i in range(n):
+        for j in range(n):
+            unit_a[d, i, j] = (1.0 if i == j else 0.0) - mu * unit_jac[d, i, j]
+    invert_block(unit_a, unit_inv, d, n)
+    for i in range(n):
+        total = 0.0
+        for j in range(n):
+            total += unit_inv[d, i, j] * unit_jac[d, j, 8]
+        unit_w[d, i] = mu * total
+
+
 @njit(cache=True, error_model="numpy")
 def port_system_index(sw, system, half):
     """Number each port dof in the port-force system (``half``: the representative dofs
@@ -299,19 +315,15 @@ def factor(mu, sw, work, fw, half):
                     total += shape[j, k] * fac[first + k] * shape[jj, k]
                 flex[j, jj] = mu * mu * total
                 flex[jj, j] = flex[j, jj]
-    # Units: (I - mu A_d) factored, and its response w to the load torque.
+    # Units: (I - mu A_d) factored, and its response w to the load torque (the block's
+    # size a constant in each branch, so that its loops unroll).
     for d in range(unit_state.shape[0]):
         if half and not unit_active[d]:
             continue
-        for i in range(unit_n):
-            for j in range(unit_n):
-                unit_a[d, i, j] = (1.0 if i == j else 0.0) - mu * unit_jac[d, i, j]
-        invert_block(unit_a, unit_inv, d, unit_n)
-        for i in range(unit_n):
-            total = 0.0
-            for j in range(unit_n):
-                total += unit_inv[d, i, j] * unit_jac[d, j, 8]
-            unit_w[d, i] = mu * total
+        if unit_n == 8:
+            _unit_factor(mu, unit_jac, unit_a, unit_inv, unit_w, d, 8)
+        else:
+            _unit_factor(mu, unit_jac, unit_a, unit_inv, unit_w, d, 5)
     # Port-force relation F = M U + N U' + (cam terms), on the coupling pattern.
     for q in range(pair_a.size):
         m_mat[pair_a[q], pair_b[q]] = 0.0
@@ -512,7 +524,7 @@ def _borrow_factors(fw):
 @njit(cache=True, error_model="numpy")
 def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, max_step,
                       jacobian_every, max_steps, sw, mode, drifts, inputs, work, fw, stats,
-                      half, stops, tableau, gamma, exponent, filtered, forcing,
+                      half, stops, tableau, gamma, exponent, safety, filtered, forcing,
                       guard_before, guard_after, guard_scratch, event):
     """Integrate from ``t0`` to ``t1`` in place on ``y``, starting with step ``h``.
 
@@ -528,7 +540,8 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
     20 %.  ``stats`` accumulates steps, rejections, rhs and Jacobian evaluations, and (if
     it has LIMITED_ + 2 N entries) how many accepted steps each state limited, then how
     many rejections.  ``tableau`` is a method's table (:func:`w_method_table`) with its
-    ``gamma``; ``exponent`` is 1 / (embedded order + 1), the step-size controller's;
+    ``gamma``; ``exponent`` is 1 / (embedded order + 1), the step-size controller's, whose
+    next step is ``safety`` error^-exponent times this one (within 0.2 and 4);
     ``filtered`` filters the error estimate through (I - gamma h W)^-1; ``forcing``: the
     stages use df/dt (a W-method may leave it out of W, keeping its order).
 
@@ -638,7 +651,7 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
             stats[REJECTED_] += 1
             if stats.size > LIMITED_ + n + worst:
                 stats[LIMITED_ + n + worst] += 1
-            h *= max(0.2, 0.8 * error ** -exponent) if error == error else 0.2
+            h *= max(0.2, safety * error ** -exponent) if error == error else 0.2
             if h < 1e-12:
                 return -1, h
             if age > 0:
@@ -693,7 +706,7 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
             stats[JACOBIANS_] += 1
             age = 0
             factored_mu = -1.0
-        growth = min(4.0, max(0.2, 0.8 * max(error, 1e-10) ** -exponent))
+        growth = min(4.0, max(0.2, safety * max(error, 1e-10) ** -exponent))
         if growth < 1.0 or growth > 1.2 or factored_mu < 0.0:
             h *= growth
     return index, h
