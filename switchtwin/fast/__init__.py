@@ -195,6 +195,8 @@ class FastPath:
                                                steps[:, 0] + cascade.command.duration]))
         #: Per-state tolerances by method (:meth:`tolerances`), by settings.
         self._tolerances: dict[tuple, dict[str, tuple[NDArray, NDArray]]] = {}
+        #: The state indices of each part whose size scales its symmetry test.
+        self._size_groups: list[NDArray] | None = None
 
     def rhs(self, t: float, x: NDArray, mode: DriveMode, half: bool = False) -> NDArray:
         """The compiled dx/dt (``half``: computed on the symmetric half and mirrored)."""
@@ -222,15 +224,15 @@ class FastPath:
         if not np.array_equal(packed, packed[fold], equal_nan=True):
             return False
         source, target = x[sw.mirror_src], x[sw.mirror_dst]
-        groups = [np.concatenate([np.arange(q.start, q.stop), np.arange(v.start, v.stop)])
-                  for q, v in zip(self.system.layout.rail_q, self.system.layout.rail_v,
-                                  strict=True)] + [self.system.layout.unit_state[:, k]
-                                                   for k in range(8)]
+        if self._size_groups is None:
+            groups = [np.concatenate([np.arange(q.start, q.stop), np.arange(v.start, v.stop)])
+                      for q, v in zip(self.system.layout.rail_q, self.system.layout.rail_v,
+                                      strict=True)] + [self.system.layout.unit_state[:, k]
+                                                       for k in range(8)]
+            self._size_groups = [g[g >= 0] for g in groups if np.any(g >= 0)]
         scale = np.zeros(x.size)
-        for group in groups:
-            group = group[group >= 0]
-            if group.size:
-                scale[group] = max(np.abs(x[group]).max(), 1e-30)
+        for group in self._size_groups:
+            scale[group] = max(np.abs(x[group]).max(), 1e-30)
         return bool(np.all(np.abs(source - target) <= tolerance * scale[sw.mirror_dst]))
 
     def _limiting(self, counts: NDArray, top: int = 3) -> str:
