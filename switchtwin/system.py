@@ -244,6 +244,7 @@ class SwitchSystem:
         self._inputs = np.full((n, eq.N_INPUTS), np.nan)
         self._inputs[:, [eq.IN_SPEED_ADD, eq.IN_COMMAND_TIME, eq.IN_COMMAND_RATE]] = 0.0
         self._node_index = self._labels()
+        self._bearer_shape_rows: list[tuple[NDArray, NDArray, int, int]] | None = None
 
     # -- labels ---------------------------------------------------------------------------
     def _labels(self) -> dict:
@@ -466,21 +467,32 @@ class SwitchSystem:
         superposition u = Phi q that the compiled ``port_motion`` evaluates, as one matrix
         product per rail (no forces needed, so results can show the rails' motion without
         the compiled output pass)."""
-        sw = self.packed
         states = np.atleast_2d(states)
-        port_u = np.empty((states.shape[0], sw.dof_rail.size))
-        for r in range(sw.rail_modes.shape[0]):
-            count, q0 = int(sw.rail_modes[r, 1]), int(sw.rail_modes[r, 2])
-            first, size = int(sw.rail_dofs[r, 0]), int(sw.rail_dofs[r, 1])
-            port_u[:, first:first + size] = (states[:, q0:q0 + count]
-                                             @ sw.shape[first:first + size, :count].T)
         port = self._node_index["port"]
-        valid = port >= 0
         lateral = np.full((states.shape[0], *port.shape), np.nan)
         vertical = np.full_like(lateral, np.nan)
-        lateral[:, valid] = port_u[:, 2 * port[valid]]
-        vertical[:, valid] = port_u[:, 2 * port[valid] + 1]
+        for r, (bearers, rows, q0, count) in enumerate(self._bearer_rows()):
+            if bearers.size:
+                both = states[:, q0:q0 + count] @ rows
+                lateral[:, r, bearers] = both[:, :bearers.size]
+                vertical[:, r, bearers] = both[:, bearers.size:]
         return lateral, vertical
+
+    def _bearer_rows(self) -> list[tuple[NDArray, NDArray, int, int]]:
+        """Per rail: the bearers acting on it, the transposed rows of its modal shapes at
+        their ports (count, 2 k: lateral dofs, then vertical), and where its modal
+        coordinates start and how many there are (made once)."""
+        if self._bearer_shape_rows is None:
+            sw, port = self.packed, self._node_index["port"]
+            rows = []
+            for r in range(sw.rail_modes.shape[0]):
+                count, q0 = int(sw.rail_modes[r, 1]), int(sw.rail_modes[r, 2])
+                bearers = np.flatnonzero(port[r] >= 0)
+                dofs = np.concatenate([2 * port[r, bearers], 2 * port[r, bearers] + 1])
+                rows.append((bearers, np.ascontiguousarray(sw.shape[dofs, :count].T), q0,
+                             count))
+            self._bearer_shape_rows = rows
+        return self._bearer_shape_rows
 
     def applied_voltages(self, times: NDArray, x: NDArray, mode: DriveMode) -> NDArray:
         """The applied voltage at each of ``times`` (n,) for states ``x`` (n, N) [V]."""
@@ -666,6 +678,7 @@ class SwitchSystem:
         clone.__dict__.update(self.__dict__)
         clone.__dict__.pop("_fast_path", None)
         clone.__dict__.pop("_rest_state", None)
+        clone._bearer_shape_rows = None          # remade from the clone's own layout
         clone.controller = controller
         if not same_kind or cascade is not None:
             command = None if cascade is None else (
