@@ -22,7 +22,6 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from switchtwin.casestudy import report_scenario
 from switchtwin.design import Design
 from switchtwin.errors import InputError, require_int_range
 from switchtwin.faults import PowerLoss
@@ -130,6 +129,8 @@ def _system(case: Case) -> SwitchSystem:
 
 def summarise(case: Case, settings: SolverSettings) -> Summary:
     """Run one case and keep its summary."""
+    from switchtwin.casestudy import report_scenario   # (its loop analysis imports
+                                                       # python-control: 1.4 s)
     report = report_scenario(run_scenario(case.design, case.scenario, settings,
                                           system=_system(case), profiles=False))
     metrics = report.metrics
