@@ -486,3 +486,19 @@ list = [100.0]
     assert row["rms_motor_torque_Nm"] == pytest.approx(
         max(constants[d] * np.sqrt(np.mean(currents[d] ** 2)) for d in currents), rel=1e-12)
     assert "rise_time_s" not in row.index
+
+
+def test_local_workers_keep_the_memory_they_free() -> None:
+    """Dask's nannies make glibc return every freed block over 64 kB, so a run's states
+    were page-faulted in afresh at every point (5 ms of system time a point): a
+    LocalCluster's workers start with a heap that keeps them, and a worker started
+    elsewhere sets the same through mallopt."""
+    from switchtwin.sweep.engine import WORKER_MALLOC, dask_client
+    from switchtwin.sweep.evaluate import keep_freed_memory
+
+    with dask_client(workers=1) as client:
+        seen = client.run(lambda: {name: os.environ.get(name) for name in WORKER_MALLOC})
+    assert list(seen.values()) == [WORKER_MALLOC]
+    assert int(WORKER_MALLOC["MALLOC_MMAP_THRESHOLD_"]) >= 16 * 2**20   # > normal's states
+    if sys.platform.startswith("linux"):
+        assert keep_freed_memory()

@@ -78,6 +78,12 @@ def plan(points: Iterable[Point], out: str | Path, metrics: tuple[str, ...] = ("
 
 #: Dask setting of the workers' statistical profiler (off on the clusters started here;
 #: ``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False`` for ``dask worker``).
+#: Dask's setting of the environment its nannies start workers with.
+PRE_SPAWN_ENVIRON = "distributed.nanny.pre-spawn-environ"
+#: glibc's allocator in a LocalCluster's workers: blocks up to 32 MB (glibc's largest
+#: mmap threshold) from the heap, and the heap trimmed only beyond 256 MB free.
+WORKER_MALLOC = {"MALLOC_MMAP_THRESHOLD_": str(32 * 2**20),
+                 "MALLOC_TRIM_THRESHOLD_": str(256 * 2**20)}
 WORKER_PROFILE = "distributed.worker.profile.enabled"
 
 
@@ -133,8 +139,14 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
 
     count = workers or os.cpu_count() or 1
     # The workers' statistical profiler samples every thread's stack every 10 ms: CPU
-    # taken from the points for a dashboard nobody looks at here.
-    with dask.config.set({WORKER_PROFILE: False}):
+    # taken from the points for a dashboard nobody looks at here.  And Dask's nannies
+    # make glibc hand every freed block over 64 kB back to the system
+    # (MALLOC_TRIM_THRESHOLD_), which also fixes its mmap threshold at 128 kB: a run's
+    # states (13 MB for ``normal``) are then mapped afresh and page-faulted in at every
+    # point (2600 faults, 5 ms of system time a point, measured).  The workers keep
+    # what they freed instead (:data:`WORKER_MALLOC`).
+    environ = {**dask.config.get(PRE_SPAWN_ENVIRON, default={}), **WORKER_MALLOC}
+    with dask.config.set({WORKER_PROFILE: False, PRE_SPAWN_ENVIRON: environ}):
         cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
                                dashboard_address=None, silence_logs=logging.CRITICAL)
     client = Client(cluster)

@@ -186,9 +186,33 @@ def prepare_worker(freeze: bool = False) -> None:
 
     compile_kernels()
     if freeze:
+        keep_freed_memory()
         gc.collect()
         gc.freeze()
     _READY = True
+
+
+def keep_freed_memory() -> bool:
+    """In a Dask worker on glibc: keep freed blocks up to 32 MB in the heap and trim it
+    only beyond 256 MB free, as a LocalCluster's workers start (see
+    :data:`switchtwin.sweep.engine.WORKER_MALLOC`), for workers started by ``dask
+    worker`` (whose nannies ask glibc to return every freed block over 64 kB, so that a
+    run's states are page-faulted in afresh at every point).  Returns whether glibc took
+    it."""
+    import ctypes
+    import ctypes.util
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):
+        return False
+    m_trim_threshold, m_mmap_threshold = -1, -3        # glibc's malloc.h
+    return bool(mallopt(m_mmap_threshold, 32 * 2**20)) and bool(
+        mallopt(m_trim_threshold, 256 * 2**20))
 
 
 def _system(design: Any, scenario: Any, document_key: str) -> Any:
