@@ -14,8 +14,8 @@ Prints and writes JSON with:
   every core): wall time with the cluster's start-up, and points per second per core;
 - the 1000-run fault campaign as a sweep (``campaign_points`` through the engine), and
   the same campaign through ``switchtwin.batch.run_batch`` (a process pool) to compare;
-- kill and resume: ``switchtwin sweep`` of 300 forward throws in a subprocess, stopped
-  by SIGTERM (handled as Ctrl-C) part-way; what it stored and said, and the rerun's
+- kill and resume: ``switchtwin sweep`` of 1000 forward throws in a subprocess, stopped
+  by SIGTERM (handled as Ctrl-C) once two parts are stored; what it stored and said, and the rerun's
   count and time.
 
 Timings are wall-clock on a shared 2-core machine (the load average is recorded).
@@ -150,7 +150,7 @@ def campaign(folder: Path, workers: int | None) -> dict[str, float]:
             "batch_wall_s": batch_wall, "batch_runs": len(rows)}
 
 
-def kill_resume(folder: Path, points: int = 300) -> dict[str, object]:
+def kill_resume(folder: Path, points: int = 1000) -> dict[str, object]:
     from switchtwin.sweep import load_sweep, read_results, run_sweep
 
     spec_path = write_spec(folder, str(FORWARD), points, seed=1)
@@ -161,7 +161,7 @@ def kill_resume(folder: Path, points: int = 300) -> dict[str, object]:
     process = subprocess.Popen(command, stderr=subprocess.PIPE, text=True, env=environment)
     parts = out / "parts"
     clock = time.perf_counter()
-    while process.poll() is None and len(list(parts.glob("part-*.parquet"))) < 3:
+    while process.poll() is None and len(list(parts.glob("part-*.parquet"))) < 2:
         time.sleep(0.05)
     process.send_signal(signal.SIGTERM)      # as Ctrl-C (SIGINT is ignored in background jobs)
     _, error = process.communicate(timeout=120)
