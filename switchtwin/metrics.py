@@ -81,11 +81,17 @@ def _first_crossing(time: NDArray, signal: NDArray, level: float, rising: bool) 
     return float(time[k - 1] + fraction * (time[k] - time[k - 1]))
 
 
+def _window(time: NDArray, start: float, end: float) -> slice:
+    """The samples of ``time`` (non-decreasing) in [start, end], as a slice."""
+    return slice(int(np.searchsorted(time, start, "left")),
+                 int(np.searchsorted(time, end, "right")))
+
+
 def step_metrics(time: NDArray, angle: NDArray, command_time: float, start: float,
                  target: float, window_end: float) -> StepMetrics:
     """Rise, settling and overshoot of ``angle`` [rad] for a step start -> target at
     ``command_time``, judged on samples in [command_time, window_end] (see module)."""
-    inside = (time >= command_time) & (time <= window_end)
+    inside = _window(time, command_time, window_end)
     t, a = time[inside], angle[inside]
     step = target - start
     rising = step > 0
@@ -174,14 +180,14 @@ def move_metrics(result: Result, move: Move, live: list[str], command: NDArray
     """The metrics of one move (module docstring); ``command`` [rad] is the shaped
     command on ``result.time``."""
     time = result.time
-    window = (time >= move.command_time) & (time <= move.window_end)
-    end = int(np.nonzero(window)[0][-1])
+    window = _window(time, move.command_time, move.window_end)
+    end = window.stop - 1
     args = (move.command_time, move.start, move.target, move.window_end)
     steps, tracking = {}, {}
     for drive in live:
         angle = result.signal("cam_angle", drive=drive)
         steps[drive] = step_metrics(time, angle, *args)
-        tracking[drive] = float(np.abs(angle - command)[window].max())
+        tracking[drive] = float(np.abs(angle[window] - command[window]).max())
     lift, position = {}, {}
     for bearer in result.bearers:
         vertical, lateral = _bearer_signals(result, bearer)
