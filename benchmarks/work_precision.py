@@ -51,8 +51,9 @@ REFERENCE = SolverSettings(path="reference", rtol=1e-5, output_step=1e-3)
 #: The speed issue's tolerances.
 CAM_ANGLE_DEG, CURRENT_A, SETTLING_S = 0.01, 0.05, 5e-3
 #: Candidates: (label, ROS34PW2's (rtol, atol_scale, current_factor[, step-size
-#: controller's safety factor, default 0.8]), FastSettings changes).  The one marked "chosen" is the default now; the earlier defaults were
-#: 1e-3 / x20 / x10 and then 1e-3 / x60 / x10.
+#: controller's safety factor, default 0.8]), FastSettings changes).  The one marked
+#: "chosen" is the default now; the earlier defaults were 1e-3 / x20 / x10 and then
+#: 1e-3 / x60 / x10.
 CANDIDATES = [
     ("rtol 1e-3, atol x20, currents x10 (first)", (1e-3, 20.0, 10.0), {}),
     ("rtol 2e-3, atol x20, currents x10", (2e-3, 20.0, 10.0), {}),

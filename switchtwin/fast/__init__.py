@@ -257,13 +257,13 @@ class FastPath:
         Absolute: the system's (10 nm and 1 um/s at the bearer nodes, 1 uA, 1 urad at the
         cam, ...) times ``atol_scale``, and ``current_factor`` times that on the currents
         (1.8 mA for ROS34PW2, 0.2 mA for ROS2 by default: a current's error does not
-        accumulate, and its relative tolerance asks 5 mA of a 5-A current anyway).  Relative: ``rtol``, except
-        none on the motor and cam angles, whose error must be absolute (an angle's size
-        says nothing of its accuracy), and ``rate_factor`` times looser on the rails'
-        modal velocities, which are not what a run is judged by (measured: node
-        displacements still within 0.005 mm of the reference).  The price of both factors
-        is measured in the benchmarks; ``rate_factor=1`` halves the largest current
-        difference of ``single-bearer`` (0.048 -> 0.024 A) for 43 % more steps.
+        accumulate, and its relative tolerance asks 5 mA of a 5-A current anyway).
+        Relative: ``rtol``, except none on the motor and cam angles, whose error must be
+        absolute (an angle's size says nothing of its accuracy), and ``rate_factor`` times
+        looser on the rails' modal velocities, which are not what a run is judged by
+        (measured: node displacements still within 0.005 mm of the reference).  The price of
+        both factors is measured in the benchmarks; ``rate_factor=1`` halves the largest
+        current difference of ``single-bearer`` (0.048 -> 0.024 A) for 43 % more steps.
         """
         method = method or (settings.method if settings.method != "auto" else "ros2")
         relative, atol_scale, current_factor = settings.tolerances_for(method)

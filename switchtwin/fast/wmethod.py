@@ -32,8 +32,9 @@ A step attempt of ROS34PW2: three stage right-hand sides and four solves, one
 factorisation (W is refreshed after every accepted step, so every attempt factors),
 and at an accepted step's end the right-hand side and the local Jacobians in one
 pass over the parts, and the Hermite samples (ROS34PW2 leaves df/dt out of W, which a
-W-method may; ROS2 adds it, the units once more, where something depends on t).  The unit blocks are inverted at factorisation
-(Gauss-Jordan), so that each solve multiplies by them.
+W-method may; ROS2 adds it, the units once more, where something depends on t).  The
+unit blocks are inverted at factorisation (Gauss-Jordan), so that each solve
+multiplies by them.
 
 Growth with the bearers B.  Each rail's Ritz basis holds one static shape per port
 dof besides its low modes (2 B + 17 modes per rail on REPOINT's rail), and the rail

@@ -78,13 +78,13 @@ def plan(points: Iterable[Point], out: str | Path, metrics: tuple[str, ...] = ("
 
 #: Dask setting of the workers' statistical profiler (off on the clusters started here;
 #: ``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False`` for ``dask worker``).
+WORKER_PROFILE = "distributed.worker.profile.enabled"
 #: Dask's setting of the environment its nannies start workers with.
 PRE_SPAWN_ENVIRON = "distributed.nanny.pre-spawn-environ"
 #: glibc's allocator in a LocalCluster's workers: blocks up to 32 MB (glibc's largest
 #: mmap threshold) from the heap, and the heap trimmed only beyond 256 MB free.
 WORKER_MALLOC = {"MALLOC_MMAP_THRESHOLD_": str(32 * 2**20),
                  "MALLOC_TRIM_THRESHOLD_": str(256 * 2**20)}
-WORKER_PROFILE = "distributed.worker.profile.enabled"
 
 
 class _Stop(KeyboardInterrupt):
