@@ -193,9 +193,9 @@ def prepare_worker(freeze: bool = False) -> None:
 
 
 def keep_freed_memory() -> bool:
-    """In a Dask worker on glibc: keep freed blocks up to 32 MB in the heap and trim it
-    only beyond 256 MB free, as a LocalCluster's workers start (see
-    :data:`switchtwin.sweep.engine.WORKER_MALLOC`), for workers started by ``dask
+    """In a Dask worker on glibc: the allocator settings a LocalCluster's workers start
+    with (:data:`switchtwin.sweep.engine.WORKER_MALLOC`: freed blocks up to 32 MB kept in
+    the heap, trimmed only beyond 256 MB free), for workers started by ``dask
     worker`` (whose nannies ask glibc to return every freed block over 64 kB, so that a
     run's states are page-faulted in afresh at every point).  Returns whether glibc took
     it."""
@@ -210,9 +210,12 @@ def keep_freed_memory() -> bool:
         mallopt = libc.mallopt
     except (OSError, AttributeError):
         return False
+    from switchtwin.sweep.engine import WORKER_MALLOC
+
     m_trim_threshold, m_mmap_threshold = -1, -3        # glibc's malloc.h
-    return bool(mallopt(m_mmap_threshold, 32 * 2**20)) and bool(
-        mallopt(m_trim_threshold, 256 * 2**20))
+    return bool(mallopt(m_mmap_threshold, int(WORKER_MALLOC["MALLOC_MMAP_THRESHOLD_"]))
+                ) and bool(mallopt(m_trim_threshold,
+                                   int(WORKER_MALLOC["MALLOC_TRIM_THRESHOLD_"])))
 
 
 def _system(design: Any, scenario: Any, document_key: str) -> Any:
