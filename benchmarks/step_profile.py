@@ -63,7 +63,8 @@ class WindowedKernel:
     def __init__(self, window: float) -> None:
         self.window, self.log, self.kernel = window, [], wmethod.integrate_segment
 
-    def __call__(self, t0, t1, y, h, out_times, out_states, n_out, *rest):
+    def __call__(self, t0, t1, y, h, out_times, out_states, out_source, knot_t, knot_y,
+                 knot_f, knots, n_out, *rest):
         stats, event = rest[11], rest[-1]
         n, start, index = y.size, t0, n_out
         while start < t1 - 1e-12:
@@ -71,7 +72,8 @@ class WindowedKernel:
             if t1 - end < 1e-9:
                 end = t1
             before = stats.copy()
-            index, h = self.kernel(start, end, y, h, out_times, out_states, index, *rest)
+            index, h = self.kernel(start, end, y, h, out_times, out_states, out_source,
+                                   knot_t, knot_y, knot_f, knots, index, *rest)
             if index < 0:
                 return index, h
             done = stats - before
@@ -82,7 +84,7 @@ class WindowedKernel:
                 return index, h
             # a sample exactly at a window's end is left by the kernel (it takes t < t1)
             while index < out_times.size and out_times[index] <= end + 1e-15 < t1:
-                out_states[index] = y
+                out_states[index], out_source[index] = y, -1
                 index += 1
             start = end
         return index, h

@@ -145,9 +145,10 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
     first asked for one of them, for its dataset, or for its energy ledger, in the work
     arrays of ``system`` (so a result is read in the thread that ran it, or after that
     thread's runs on the same switch)."""
-    x = trajectory.states
     modes = [segment.mode for segment in trajectory.segments]
-    sensors = system.sensors(x)
+    unit_state = system.layout.unit_state[:, :5]
+    sensors = system.drive_sensors(
+        trajectory.columns(unit_state).reshape(trajectory.time.size, *unit_state.shape))
     current = sensors.current.copy()
     # The samples of each segment: a run's segments follow each other in time.
     if np.any(np.diff(trajectory.segment) < 0):
@@ -164,7 +165,7 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
         block[:, ~flowing] = 0.0
         block[:, forward] = np.maximum(block[:, forward], 0.0)
         block[:, reverse] = np.minimum(block[:, reverse], 0.0)
-    lateral, vertical = system.node_motion(x)
+    lateral, vertical = system.node_motion(trajectory)
     stretch = _hopper_stretch(system, lateral, vertical)
     eager = {
         "current": (("time", "drive"), current),
@@ -187,7 +188,8 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
             return arrays if rows is None else {
                 name: (dims, values[rows]) for name, (dims, values) in arrays.items()}
         picked = slice(None) if rows is None else np.asarray(rows, dtype=np.int64)
-        time, states, segment = trajectory.time[picked], x[picked], trajectory.segment[picked]
+        time, segment = trajectory.time[picked], trajectory.segment[picked]
+        states = trajectory.states if rows is None else trajectory.rows(picked)
         outputs = system.outputs(time, states, segment, modes)
         if not system.compiled_controller or system.controller.opened is not None:
             # A controller outside, or an injection: the voltages sample by sample.

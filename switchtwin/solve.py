@@ -137,14 +137,43 @@ class Trajectory:
 
     ``time`` [s] (n,) may repeat an event time: the sample before and the one
     after the event.  ``segment`` (n,) gives each sample's segment index.
+    ``samples``: the states (n, N), or a source that makes them when read
+    (:class:`switchtwin.fast.dense.DenseStates`: ``full``, ``columns``, ``rows``,
+    ``project``); read them through :attr:`states` or, for a part of them, through
+    :meth:`columns`, :meth:`rows` and :meth:`project`.
     """
 
     time: NDArray
-    states: NDArray
+    samples: Any
     segment: NDArray
     segments: list[Segment]
     statistics: dict[str, float]
     events: list[tuple[float, str]] = field(default_factory=list)
+
+    @property
+    def states(self) -> NDArray:
+        """(n, N) every state at every sample."""
+        samples = self.samples
+        return samples if isinstance(samples, np.ndarray) else samples.full()
+
+    def columns(self, index) -> NDArray:
+        """(n, C) the states ``index`` at every sample."""
+        samples = self.samples
+        if isinstance(samples, np.ndarray):
+            return samples[:, np.asarray(index, dtype=np.int64).ravel()]
+        return samples.columns(index)
+
+    def rows(self, rows) -> NDArray:
+        """(r, N) every state at the samples ``rows``."""
+        samples = self.samples
+        return samples[rows] if isinstance(samples, np.ndarray) else samples.rows(rows)
+
+    def project(self, columns: slice, matrix: NDArray) -> NDArray:
+        """(n, M) ``states[:, columns] @ matrix`` at every sample."""
+        samples = self.samples
+        if isinstance(samples, np.ndarray):
+            return samples[:, columns] @ matrix
+        return samples.project(columns, matrix)
 
 
 def run_plan(duration: float, output_step: float, events: Sequence[ScheduledEvent]

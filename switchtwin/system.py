@@ -301,7 +301,10 @@ class SwitchSystem:
     def sensors(self, x: NDArray, mode: DriveMode | None = None) -> Sensors:
         """Sensor readings.  An unpowered drive's current reads exactly 0 (open circuit);
         a frozen cam-angle sensor reads the value it froze at."""
-        states = self.drive_states(x)
+        return self.drive_sensors(self.drive_states(x), mode)
+
+    def drive_sensors(self, states: NDArray, mode: DriveMode | None = None) -> Sensors:
+        """:meth:`sensors` from the drive states (..., n_drives, 5) alone."""
         current, cam_angle = states[..., CURRENT], states[..., CAM_ANGLE]
         if mode is not None:
             current = np.where(mode.powered, current, 0.0)
@@ -466,14 +469,23 @@ class SwitchSystem:
         bearers; NaN where a bearer does not act on a rail) for states (n, N): the modal
         superposition u = Phi q that the compiled ``port_motion`` evaluates, as one matrix
         product per rail (no forces needed, so results can show the rails' motion without
-        the compiled output pass)."""
-        states = np.atleast_2d(states)
+        the compiled output pass).  ``states`` may also be a
+        :class:`~switchtwin.solve.Trajectory`, whose samples are then projected without
+        being made whole."""
+        if hasattr(states, "project"):
+            n, project = states.time.size, states.project
+        else:
+            states = np.atleast_2d(states)
+            n = states.shape[0]
+
+            def project(columns, matrix, x=states):
+                return x[:, columns] @ matrix
         port = self._node_index["port"]
-        lateral = np.full((states.shape[0], *port.shape), np.nan)
+        lateral = np.full((n, *port.shape), np.nan)
         vertical = np.full_like(lateral, np.nan)
         for r, (bearers, rows, q0, count) in enumerate(self._bearer_rows()):
             if bearers.size:
-                both = states[:, q0:q0 + count] @ rows
+                both = project(slice(q0, q0 + count), rows)
                 lateral[:, r, bearers] = both[:, :bearers.size]
                 vertical[:, r, bearers] = both[:, bearers.size:]
         return lateral, vertical

@@ -487,6 +487,45 @@ def test_the_symmetric_half_reproduces_the_whole_switch() -> None:
     assert np.array_equal(rails[:400, 0], rails[:400, 1])          # exactly mirrored
 
 
+def test_samples_made_from_the_knots_are_the_integrators_own() -> None:
+    """A run's samples made from its steps' knots (:mod:`switchtwin.fast.dense`), whole
+    or in part (columns, rows, the rails' motion at the bearers), equal the samples the
+    integrator writes out as it goes (``knot_output = False``): bit for bit, and the
+    projections (the shapes applied to the knots, not to the samples) to round-off.  A
+    power loss at 1.8 s gives two segments and steps on both sides of the event."""
+    scenario = forward(faults=(PowerLoss(("B1M1",), 1.8),))
+    system = SwitchSystem(DESIGN, build_controller(DESIGN, scenario))
+    path = FastPath(system)
+    events = [fault.event(system) for fault in scenario.faults]
+
+    def run():
+        return path.integrate(system.equilibrium(), system.initial_mode(), 2.8, 1e-3,
+                              events)
+
+    path.knot_output = False
+    written = run()
+    path.knot_output = True
+    knotted = run()
+    dense = knotted.samples
+    assert not isinstance(dense, np.ndarray)
+    # Both kinds: ROS34PW2's long steps before the cut kept as knots, ROS2's short ones
+    # after it (a sample or none each) written out.
+    from_knots = np.count_nonzero(dense.source >= 0)
+    assert 0.3 * dense.source.size < from_knots < dense.source.size - 100
+    assert dense.knot_t.size < 0.2 * from_knots
+    assert np.array_equal(written.time, knotted.time)
+    columns = system.layout.unit_state[:, :5].ravel()
+    rows = np.array([0, 1, 900, 1799, 1800, 1801, knotted.time.size - 1])
+    assert np.array_equal(knotted.columns(columns), written.states[:, columns])
+    assert np.array_equal(knotted.rows(rows), written.states[rows])
+    assert not dense._full                                  # parts did not make the whole
+    lateral, vertical = system.node_motion(knotted)
+    for made, truth in zip((lateral, vertical), system.node_motion(written.states)):
+        assert np.allclose(made, truth, rtol=0.0, atol=1e-15, equal_nan=True)
+    assert np.array_equal(knotted.states, written.states)
+    assert np.array_equal(knotted.columns(columns), written.states[:, columns])  # once whole
+
+
 def test_unsupported_systems_fall_back_to_the_reference_and_say_why() -> None:
     cascade = build_controller(DESIGN, forward(0.2))
     sampled = SampledCascade(cascade, 1e-3)

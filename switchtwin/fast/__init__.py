@@ -29,6 +29,7 @@ from switchtwin.control.cascade import CascadedPI
 from switchtwin.errors import InputError, SwitchtwinError, require_int_range, require_positive
 from switchtwin.events import StateEvents
 from switchtwin.fast import wmethod
+from switchtwin.fast.dense import DenseStates
 from switchtwin.parts import protection
 from switchtwin.parts.drive import CAM_ANGLE, CURRENT, MOTOR_ANGLE
 from switchtwin.solve import ScheduledEvent, Segment, Trajectory, run_plan
@@ -197,6 +198,13 @@ class FastPath:
         self._tolerances: dict[tuple, dict[str, tuple[NDArray, NDArray]]] = {}
         #: The state indices of each part whose size scales its symmetry test.
         self._size_groups: list[NDArray] | None = None
+        #: The dense output's knot buffers (time, states, rates), reused run after run
+        #: (fresh memory costs a page fault per 4 kB written): a trajectory gets copies
+        #: of the knots it uses.
+        self._knots: tuple[NDArray, NDArray, NDArray] | None = None
+        #: Keep steps with several samples as knots (False: every sample written out as
+        #: the integrator goes, the same values; for checks and measurements).
+        self.knot_output = True
 
     def rhs(self, t: float, x: NDArray, mode: DriveMode, half: bool = False) -> NDArray:
         """The compiled dx/dt (``half``: computed on the symmetric half and mirrored)."""
@@ -322,6 +330,15 @@ class FastPath:
         capacity = grid.size + 2 * len(boundaries) + 2
         times, states = np.empty(capacity), np.empty((capacity, x.size))
         segment_index = np.empty(capacity, dtype=int)
+        source = np.empty(capacity, dtype=np.int64)
+        # The steps' knots (see :mod:`switchtwin.fast.dense`): a step is kept as knots
+        # only if it holds two samples per knot it adds, so half the samples bound them
+        # (a full buffer sends the rest to ``states``).
+        room = capacity // 2 + 2 * len(boundaries) + 8 if self.knot_output else 0
+        if self._knots is None or self._knots[0].size < room:
+            self._knots = np.empty(room), np.empty((room, x.size)), np.empty((room, x.size))
+        knot_t, knot_y, knot_f = (np.array(k[:room]) if room == 0 else k for k in self._knots)
+        knots = np.zeros(2, dtype=np.int64)
         row = 0
         segments: list[Segment] = []
         pending = list(ordered)
@@ -332,18 +349,20 @@ class FastPath:
 
         def reserve(needed: int) -> None:
             """Room for ``needed`` more samples (state events add some)."""
-            nonlocal times, states, segment_index
+            nonlocal times, states, segment_index, source
             extra = row + needed - times.size
             if extra > 0:
                 extra = max(extra, times.size // 4)
                 times = np.concatenate([times, np.empty(extra)])
                 states = np.concatenate([states, np.empty((extra, x.size))])
                 segment_index = np.concatenate([segment_index, np.empty(extra, dtype=int)])
+                source = np.concatenate([source, np.empty(extra, dtype=np.int64)])
 
         def record(t: float, state: NDArray) -> None:
             nonlocal row
             reserve(1)
             times[row], states[row], segment_index[row] = t, state, len(segments)
+            source[row] = -1
             row += 1
 
         applied = False
@@ -378,7 +397,8 @@ class FastPath:
             keep, filtered, max_step, forcing, safety = settings.for_method(method)
             atol, rtol = tolerances[method]
             count, step = wmethod.integrate_segment(
-                start, end, x, settings.initial_step, local, states[row:row + local.size], 0,
+                start, end, x, settings.initial_step, local, states[row:row + local.size],
+                source[row:row + local.size], knot_t, knot_y, knot_f, knots, 0,
                 rtol, atol, max_step, keep, settings.max_steps, self.packed, packed, drifts,
                 self.inputs, self.work, self.factors, stats, half, self.stops, table, gamma,
                 1.0 / order, safety, filtered, forcing, guard_before, guard_after,
@@ -417,7 +437,10 @@ class FastPath:
                       "symmetric_segments": float(halves), "segments": float(len(segments)),
                       "methods": ", ".join(sorted(methods)),
                       "wall_s": time.perf_counter() - clock}
-        return Trajectory(times[:row], states[:row], segment_index[:row], segments, statistics,
+        stored = int(knots[0])
+        samples = DenseStates(times[:row], source[:row], states[:row], knot_t[:stored].copy(),
+                              knot_y[:stored].copy(), knot_f[:stored].copy())
+        return Trajectory(times[:row], samples, segment_index[:row], segments, statistics,
                           watch.log)
 
 

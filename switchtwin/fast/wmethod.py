@@ -521,9 +521,44 @@ def _borrow_factors(fw):
                    eq.borrowed(fw.unit_local))
 
 
+@njit(cache=True, inline="always")
+def _store_knot(k, t, y, f, knot_t, knot_y, knot_f):
+    """Knot ``k`` of the dense output: time ``t`` [s], state ``y`` and rates ``f``."""
+    knot_t[k] = t
+    for i in range(y.size):
+        knot_y[k, i] = y[i]
+        knot_f[k, i] = f[i]
+
+
+@njit(cache=True, error_model="numpy")
+def dense_samples(times, source, explicit, knot_t, knot_y, knot_f, columns, out):
+    """The states' ``columns`` at ``times`` into ``out`` (n, C): a sample whose
+    ``source`` is -1 read from ``explicit`` (n, N), the others on the cubic Hermite
+    interpolant between knots ``source[i]`` and ``source[i] + 1`` (the same arithmetic as
+    the integrator's own samples, :func:`switchtwin.equations.hermite`)."""
+    for i in range(times.size):
+        j = source[i]
+        if j < 0:
+            for c in range(columns.size):
+                out[i, c] = explicit[i, columns[c]]
+            continue
+        t = knot_t[j]
+        span = knot_t[j + 1] - t
+        s = (times[i] - t) / span
+        h10 = s * (1.0 - s) ** 2
+        h01 = s * s * (3.0 - 2.0 * s)
+        h11 = s * s * (s - 1.0)
+        for c in range(columns.size):
+            m = columns[c]
+            y0 = knot_y[j, m]
+            out[i, c] = y0 + h01 * (knot_y[j + 1, m] - y0) + span * (h10 * knot_f[j, m]
+                                                                     + h11 * knot_f[j + 1, m])
+
+
 # -- the integrator -------------------------------------------------------------------------
 @njit(cache=True, error_model="numpy")
-def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, max_step,
+def integrate_segment(t0, t1, y, h, out_times, out_states, out_source, knot_t, knot_y,
+                      knot_f, knots, n_out, rtol, atol, max_step,
                       jacobian_every, max_steps, sw, mode, drifts, inputs, work, fw, stats,
                       half, stops, tableau, gamma, exponent, safety, filtered, forcing,
                       guard_before, guard_after, guard_scratch, event):
@@ -532,8 +567,15 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
     ``half`` integrates a symmetric state on its symmetric half.  ``stops`` (sorted) are
     times a step must end at: where the command starts or ends a move, so that no step
     (nor its dense output) straddles the onset.  Writes the state at every
-    ``out_times[i]`` in (t0, t1) (Hermite-cubic dense output) into ``out_states[i]``,
-    starting at index ``n_out``; returns (next index, last accepted step), or (-1, h) if
+    ``out_times[i]`` in (t0, t1) (Hermite-cubic dense output), starting at index
+    ``n_out``, either into ``out_states[i]`` (``out_source[i] = -1``) or, for a step
+    that holds enough samples to make it cheaper, as the step's two ends (the knots
+    ``knot_t``, ``knot_y``, ``knot_f``: time, state and rates; the samples are made from
+    them when asked for, :class:`switchtwin.solve.DenseStates`), ``out_source[i]`` then
+    being the step's first knot: a step's knots cost two vectors (one if its start is
+    already the last knot), a sample one.  ``knots`` (2,) int64 holds the knots stored
+    (carried over calls) and whether the last is this step's start; with a full (or
+    empty) knot buffer every sample goes into ``out_states``.  Returns (next index, last accepted step), or (-1, h) if
     the step fell below 1e-12 s, (-2, t) if more than ``max_steps`` steps were tried (t:
     where it stopped).  W (the local Jacobians and df/dt) is refreshed every
     ``jacobian_every`` accepted steps and after a rejected step; (I - gamma h W) is
@@ -556,6 +598,8 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
     sw, work, fw = eq.borrow_packed(sw), eq.borrow_work(work), _borrow_factors(fw)
     mode, drifts, inputs = eq.borrowed(mode), eq.borrowed(drifts), eq.borrowed(inputs)
     y, out_times, out_states = eq.borrowed(y), eq.borrowed(out_times), eq.borrowed(out_states)
+    out_source, knot_t, knot_y = eq.borrowed(out_source), eq.borrowed(knot_t), eq.borrowed(knot_y)
+    knot_f, knots = eq.borrowed(knot_f), eq.borrowed(knots)
     rtol, atol, stats, stops = eq.borrowed(rtol), eq.borrowed(atol), eq.borrowed(stats), eq.borrowed(stops)
     tableau = eq.borrowed(tableau)
     guard_before, guard_after = eq.borrowed(guard_before), eq.borrowed(guard_after)
@@ -577,6 +621,7 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
     factored_mu = -1.0
     age = 0
     index = n_out
+    knots[1] = 0                                  # a segment starts without a knot
     tried = 0
     stop = 0
     while t1 - t > 1e-12 * max(1.0, abs(t1)):
@@ -682,12 +727,29 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, n_out, rtol, atol, ma
                                                 guard_after, span, y, y_new, f0, f1,
                                                 guard_scratch, stage)
         reach = t_new if drive < 0 else t + fraction * span
-        # Dense output on (t, reach].
+        # Dense output on (t, reach]: as samples, or as the step's knots.
+        first, inside = index, 0
         while index < out_times.size and out_times[index] <= reach and out_times[index] < t1:
             if out_times[index] > t:
-                eq.hermite((out_times[index] - t) / span, span, y, y_new, f0, f1,
-                           out_states[index])
+                inside += 1
             index += 1
+        need = 1 if knots[1] == 1 else 2
+        if inside >= 2 * need and knot_t.size - knots[0] >= need:
+            if need == 2:
+                _store_knot(knots[0], t, y, f0, knot_t, knot_y, knot_f)
+                knots[0] += 1
+            _store_knot(knots[0], t_new, y_new, f1, knot_t, knot_y, knot_f)
+            knots[0] += 1
+            knots[1] = 1
+            for k in range(first, index):
+                out_source[k] = knots[0] - 2
+        else:
+            knots[1] = 0
+            for k in range(first, index):
+                out_source[k] = -1
+                if out_times[k] > t:
+                    eq.hermite((out_times[k] - t) / span, span, y, y_new, f0, f1,
+                               out_states[k])
         if drive >= 0:
             for i in range(n):
                 y[i] = stage[i]
