@@ -86,8 +86,9 @@ class Result:
                     builder: Callable[[dict[str, Any]], xr.Dataset],
                     deferred: tuple[Sequence[str], Callable[[], dict]] | None = None
                     ) -> Result:
-        """A result over ``arrays`` (name -> (dims, values)) whose dataset ``builder``
-        (called with the attributes) makes on first use.  ``deferred``: (names, maker)
+        """A result over ``arrays`` (name -> (dims, values), the values an array or a
+        function that makes it when first read) whose dataset ``builder`` (called with
+        the attributes) makes on first use.  ``deferred``: (names, maker)
         of signals made only when first read: ``maker()`` returns them all as name ->
         (dims, values)."""
         result = cls.__new__(cls)
@@ -97,6 +98,15 @@ class Result:
         result._energy = None
         result._deferred = deferred
         return result
+
+    def _stored(self, name: str) -> tuple[tuple[str, ...], NDArray]:
+        """A signal of :meth:`from_arrays`' ``arrays``, made now if it was left to first
+        use."""
+        dims, values = self._arrays[name]
+        if callable(values):
+            values = values()
+            self._arrays[name] = dims, values
+        return dims, values
 
     def attach_energy(self, source: Callable[[], Any]) -> None:
         """Give the result its run's energy samples: ``source()`` returns the
@@ -165,7 +175,7 @@ class Result:
                 name in self._deferred[0] and name not in self._arrays:
             self._arrays.update(self._deferred[1]())
         if self._dataset is None and name in self._arrays:
-            dims, values = self._arrays[name]
+            dims, values = self._stored(name)
         else:
             if name not in self.dataset.data_vars:
                 raise InputError("signal", name, f"one of {sorted(self.dataset.data_vars)}")
@@ -185,7 +195,7 @@ class Result:
                 name in self._deferred[0] and name not in self._arrays:
             self._arrays.update(self._deferred[1]())
         if self._dataset is None and name in self._arrays:
-            return np.asarray(self._arrays[name][1])
+            return np.asarray(self._stored(name)[1])
         if name not in self.dataset.data_vars:
             raise InputError("signal", name, f"one of {sorted(self.dataset.data_vars)}")
         return np.asarray(self.dataset.variables[name].values)

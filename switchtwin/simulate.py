@@ -146,10 +146,16 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
     arrays of ``system`` (so a result is read in the thread that ran it, or after that
     thread's runs on the same switch)."""
     modes = [segment.mode for segment in trajectory.segments]
-    unit_state = system.layout.unit_state[:, :5]
-    sensors = system.drive_sensors(
-        trajectory.columns(unit_state).reshape(trajectory.time.size, *unit_state.shape))
-    current = sensors.current.copy()
+    n = trajectory.time.size
+    unit_state = system.layout.unit_state
+
+    def drive_states(*which: int) -> NDArray:
+        """(n, drives, len(which)) the drive states ``which`` at every sample."""
+        chosen = unit_state[:, list(which)]
+        return trajectory.columns(chosen).reshape(n, *chosen.shape)
+
+    read = drive_states(drive_part.CURRENT, drive_part.CAM_ANGLE)
+    current = read[..., 0].copy()
     # The samples of each segment: a run's segments follow each other in time.
     if np.any(np.diff(trajectory.segment) < 0):
         raise SwitchtwinError("a trajectory's samples must be in segment order")
@@ -166,17 +172,31 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
         block[:, forward] = np.maximum(block[:, forward], 0.0)
         block[:, reverse] = np.minimum(block[:, reverse], 0.0)
     lateral, vertical = system.node_motion(trajectory)
-    stretch = _hopper_stretch(system, lateral, vertical)
+    # Made when first read (a sweep's metrics read none of them): the rest of the drive
+    # states, and the hoppers' stretch.
+    later: dict[str, NDArray] = {}
+
+    def motion(k: int) -> NDArray:
+        if "motion" not in later:
+            later["motion"] = drive_states(drive_part.MOTOR_ANGLE, drive_part.MOTOR_SPEED,
+                                           drive_part.CAM_SPEED)
+        return later["motion"][..., k]
+
+    def stretch(k: int) -> NDArray:
+        if "stretch" not in later:
+            later["stretch"] = _hopper_stretch(system, lateral, vertical)
+        return later["stretch"][k]
+
     eager = {
         "current": (("time", "drive"), current),
-        "motor_angle": (("time", "drive"), sensors.motor_angle),
-        "motor_speed": (("time", "drive"), sensors.motor_speed),
-        "cam_angle": (("time", "drive"), sensors.cam_angle),
-        "cam_speed": (("time", "drive"), sensors.cam_speed),
+        "motor_angle": (("time", "drive"), lambda: motion(0)),
+        "motor_speed": (("time", "drive"), lambda: motion(1)),
+        "cam_angle": (("time", "drive"), read[..., 1]),
+        "cam_speed": (("time", "drive"), lambda: motion(2)),
         "lateral": (("time", "rail", "bearer"), lateral),
         "vertical": (("time", "rail", "bearer"), vertical),
-        "hopper_stretch_lateral": (("time", "bearer"), stretch[0]),
-        "hopper_stretch_vertical": (("time", "bearer"), stretch[1]),
+        "hopper_stretch_lateral": (("time", "bearer"), lambda: stretch(0)),
+        "hopper_stretch_vertical": (("time", "bearer"), lambda: stretch(1)),
     }
     held: dict[str, dict] = {}
 
@@ -235,7 +255,8 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
     rails = list(system.rail_names)
 
     def build(attrs: dict) -> xr.Dataset:
-        arrays = {**eager, **deferred()}
+        arrays = {**{name: (dims, values() if callable(values) else values)
+                     for name, (dims, values) in eager.items()}, **deferred()}
         groups: dict[tuple[str, ...], dict[str, NDArray]] = {
             ("time", "drive"): {}, ("time", "rail", "bearer"): {}, ("time", "bearer"): {}}
         for name, (dims, values) in arrays.items():

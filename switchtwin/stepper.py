@@ -172,7 +172,7 @@ class Stepper:
             count, step = wmethod.integrate_segment(
                 t, target, state, step, np.zeros(0), np.zeros((0, state.size)),
                 np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros((0, state.size)),
-                np.zeros((0, state.size)), np.zeros(2, dtype=np.int64), 0, rtol,
+                np.zeros((0, state.size)), np.zeros(3, dtype=np.int64), 0, rtol,
                 atol, max_step, keep, self.settings.max_steps, self.path.packed, packed,
                 drifts, self.inputs, self.path.work, self.path.factors, stats, False,
                 np.zeros(0), table, gamma, 1.0 / order, safety, filtered, forcing, *arrays)

@@ -524,6 +524,14 @@ def test_samples_made_from_the_knots_are_the_integrators_own() -> None:
         assert np.allclose(made, truth, rtol=0.0, atol=1e-15, equal_nan=True)
     assert np.array_equal(knotted.states, written.states)
     assert np.array_equal(knotted.columns(columns), written.states[:, columns])  # once whole
+    # Knot buffers too small (sized by the last run's share, here told it had none): the
+    # knots that fit, the rest written out, the same values; the next run sized again.
+    from switchtwin import fast
+    fast._KNOT_SHARE[0] = 0.0
+    cramped = run()
+    assert 0 < cramped.samples.knot_t.size < dense.knot_t.size
+    assert np.array_equal(cramped.states, written.states)
+    assert run().samples.knot_t.size == dense.knot_t.size
 
 
 def test_unsupported_systems_fall_back_to_the_reference_and_say_why() -> None:

@@ -177,6 +177,11 @@ class FastSettings:
                 safety if self.safety is None else self.safety)
 
 
+#: Knots per sample of the last run (any switch, any thread: a size hint only, see
+#: :meth:`FastPath.integrate`), at first the bound (one knot per two samples).
+_KNOT_SHARE = [0.5]
+
+
 class FastPath:
     """A switch ready for the compiled W-method (its packed arrays and workspaces)."""
 
@@ -198,10 +203,6 @@ class FastPath:
         self._tolerances: dict[tuple, dict[str, tuple[NDArray, NDArray]]] = {}
         #: The state indices of each part whose size scales its symmetry test.
         self._size_groups: list[NDArray] | None = None
-        #: The dense output's knot buffers (time, states, rates), reused run after run
-        #: (fresh memory costs a page fault per 4 kB written): a trajectory gets copies
-        #: of the knots it uses.
-        self._knots: tuple[NDArray, NDArray, NDArray] | None = None
         #: Keep steps with several samples as knots (False: every sample written out as
         #: the integrator goes, the same values; for checks and measurements).
         self.knot_output = True
@@ -332,13 +333,14 @@ class FastPath:
         segment_index = np.empty(capacity, dtype=int)
         source = np.empty(capacity, dtype=np.int64)
         # The steps' knots (see :mod:`switchtwin.fast.dense`): a step is kept as knots
-        # only if it holds two samples per knot it adds, so half the samples bound them
-        # (a full buffer sends the rest to ``states``).
-        room = capacity // 2 + 2 * len(boundaries) + 8 if self.knot_output else 0
-        if self._knots is None or self._knots[0].size < room:
-            self._knots = np.empty(room), np.empty((room, x.size)), np.empty((room, x.size))
-        knot_t, knot_y, knot_f = (np.array(k[:room]) if room == 0 else k for k in self._knots)
-        knots = np.zeros(2, dtype=np.int64)
+        # only if it holds two samples per knot it adds, so half the samples bound them;
+        # the buffers are sized by the last run's share of knots per sample (a full
+        # buffer sends the rest of the samples to ``states``: the same values).
+        bound = capacity // 2 + 2 * len(boundaries) + 8
+        room = min(bound, int(1.25 * _KNOT_SHARE[0] * capacity) + 2 * len(boundaries) + 64) \
+            if self.knot_output else 0
+        knot_t, knot_y, knot_f = np.empty(room), np.empty((room, x.size)), np.empty((room, x.size))
+        knots = np.zeros(3, dtype=np.int64)
         row = 0
         segments: list[Segment] = []
         pending = list(ordered)
@@ -438,8 +440,10 @@ class FastPath:
                       "methods": ", ".join(sorted(methods)),
                       "wall_s": time.perf_counter() - clock}
         stored = int(knots[0])
-        samples = DenseStates(times[:row], source[:row], states[:row], knot_t[:stored].copy(),
-                              knot_y[:stored].copy(), knot_f[:stored].copy())
+        if self.knot_output:
+            _KNOT_SHARE[0] = (stored + int(knots[2])) / capacity
+        samples = DenseStates(times[:row], source[:row], states[:row], knot_t[:stored],
+                              knot_y[:stored], knot_f[:stored])
         return Trajectory(times[:row], samples, segment_index[:row], segments, statistics,
                           watch.log)
 

@@ -573,9 +573,9 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, out_source, knot_t, k
     ``knot_t``, ``knot_y``, ``knot_f``: time, state and rates; the samples are made from
     them when asked for, :class:`switchtwin.solve.DenseStates`), ``out_source[i]`` then
     being the step's first knot: a step's knots cost two vectors (one if its start is
-    already the last knot), a sample one.  ``knots`` (2,) int64 holds the knots stored
-    (carried over calls) and whether the last is this step's start; with a full (or
-    empty) knot buffer every sample goes into ``out_states``.  Returns (next index, last accepted step), or (-1, h) if
+    already the last knot), a sample one.  ``knots`` (3,) int64 holds the knots stored
+    (carried over calls), whether the last is this step's start, and the knots a full
+    (or empty) buffer had no room for (their samples go into ``out_states``).  Returns (next index, last accepted step), or (-1, h) if
     the step fell below 1e-12 s, (-2, t) if more than ``max_steps`` steps were tried (t:
     where it stopped).  W (the local Jacobians and df/dt) is refreshed every
     ``jacobian_every`` accepted steps and after a rejected step; (I - gamma h W) is
@@ -734,7 +734,11 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, out_source, knot_t, k
                 inside += 1
             index += 1
         need = 1 if knots[1] == 1 else 2
-        if inside >= 2 * need and knot_t.size - knots[0] >= need:
+        wanted = inside >= 2 * need
+        if wanted and knot_t.size - knots[0] < need:
+            knots[2] += need                     # no room: counted, written as samples
+            wanted = False
+        if wanted:
             if need == 2:
                 _store_knot(knots[0], t, y, f0, knot_t, knot_y, knot_f)
                 knots[0] += 1
