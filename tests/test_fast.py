@@ -502,9 +502,11 @@ def test_samples_made_from_the_knots_are_the_integrators_own() -> None:
         return path.integrate(system.equilibrium(), system.initial_mode(), 2.8, 1e-3,
                               events)
 
+    from switchtwin import fast
     path.knot_output = False
     written = run()
     path.knot_output = True
+    fast._KNOT_SHARE[0] = 0.5                    # room for all (the bound), whatever ran last
     knotted = run()
     dense = knotted.samples
     assert not isinstance(dense, np.ndarray)
@@ -526,7 +528,6 @@ def test_samples_made_from_the_knots_are_the_integrators_own() -> None:
     assert np.array_equal(knotted.columns(columns), written.states[:, columns])  # once whole
     # Knot buffers too small (sized by the last run's share, here told it had none): the
     # knots that fit, the rest written out, the same values; the next run sized again.
-    from switchtwin import fast
     fast._KNOT_SHARE[0] = 0.0
     cramped = run()
     assert 0 < cramped.samples.knot_t.size < dense.knot_t.size

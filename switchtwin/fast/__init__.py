@@ -177,8 +177,9 @@ class FastSettings:
                 safety if self.safety is None else self.safety)
 
 
-#: Knots per sample of the last run (any switch, any thread: a size hint only, see
-#: :meth:`FastPath.integrate`), at first the bound (one knot per two samples).
+#: Knots per sample of the last runs (any switch, any thread: a size hint only, see
+#: :meth:`FastPath.integrate`; their maximum, forgetting by 20 % a run), at first the
+#: bound (one knot per two samples).
 _KNOT_SHARE = [0.5]
 
 
@@ -334,7 +335,7 @@ class FastPath:
         source = np.empty(capacity, dtype=np.int64)
         # The steps' knots (see :mod:`switchtwin.fast.dense`): a step is kept as knots
         # only if it holds two samples per knot it adds, so half the samples bound them;
-        # the buffers are sized by the last run's share of knots per sample (a full
+        # the buffers are sized by the last runs' share of knots per sample (a full
         # buffer sends the rest of the samples to ``states``: the same values).
         bound = capacity // 2 + 2 * len(boundaries) + 8
         room = min(bound, int(1.25 * _KNOT_SHARE[0] * capacity) + 2 * len(boundaries) + 64) \
@@ -440,8 +441,8 @@ class FastPath:
                       "methods": ", ".join(sorted(methods)),
                       "wall_s": time.perf_counter() - clock}
         stored = int(knots[0])
-        if self.knot_output:
-            _KNOT_SHARE[0] = (stored + int(knots[2])) / capacity
+        if self.knot_output:                     # a slowly forgetting maximum
+            _KNOT_SHARE[0] = max((stored + int(knots[2])) / capacity, 0.8 * _KNOT_SHARE[0])
         samples = DenseStates(times[:row], source[:row], states[:row], knot_t[:stored],
                               knot_y[:stored], knot_f[:stored])
         return Trajectory(times[:row], samples, segment_index[:row], segments, statistics,
