@@ -494,6 +494,10 @@ def compile_kernels() -> float:
     _peak_stop_torque(-0.1, 3.2, 5e4, 5.0, 3e-3, np.zeros(2), np.zeros(2))
     result.signal("voltage", drive=result.drives[0])
     result.energy()
+    # The dense output's sampler (a run this short keeps no knots).
+    one, index = np.zeros((2, 1)), np.zeros(1, dtype=np.int64)
+    wmethod.dense_samples(np.zeros(1), index, one[:1], np.array([0.0, 1.0]), one, one, index,
+                          np.zeros((1, 1)))
     return time.perf_counter() - clock
 
 
