@@ -535,15 +535,26 @@ def guards(t, x, sw, mode, drifts, out):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def hermite_value(h10, h01, h11, span, y0, y1, f0, f1):
+    """One state of the cubic Hermite interpolant from its values ``y0``, ``y1`` and rates
+    ``f0``, ``f1`` at a step's ends, with the basis weights of :func:`hermite_weights`
+    (a state that did not change is reproduced exactly)."""
+    return y0 + h01 * (y1 - y0) + span * (h10 * f0 + h11 * f1)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def hermite_weights(s):
+    """The cubic Hermite basis weights (h10, h01, h11) at the fraction ``s`` of a step."""
+    return s * (1.0 - s) ** 2, s * s * (3.0 - 2.0 * s), s * s * (s - 1.0)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def hermite(s, span, y0, y1, f0, f1, out):
     """The cubic Hermite interpolant on (y, f) at both ends of a step of ``span`` [s], at
-    the fraction ``s`` of it, into ``out`` (a state that did not change is reproduced
-    exactly)."""
-    h10 = s * (1.0 - s) ** 2
-    h01 = s * s * (3.0 - 2.0 * s)
-    h11 = s * s * (s - 1.0)
+    the fraction ``s`` of it, into ``out``."""
+    h10, h01, h11 = hermite_weights(s)
     for i in range(out.size):
-        out[i] = y0[i] + h01 * (y1[i] - y0[i]) + span * (h10 * f0[i] + h11 * f1[i])
+        out[i] = hermite_value(h10, h01, h11, span, y0[i], y1[i], f0[i], f1[i])
 
 
 @njit(cache=True, error_model="numpy")

@@ -31,10 +31,6 @@ class DenseStates:
         self.knot_t, self.knot_y, self.knot_f = knot_t, knot_y, knot_f
         self._full = not np.any(source >= 0)
 
-    @property
-    def shape(self) -> tuple[int, int]:
-        return self.explicit.shape
-
     def full(self) -> NDArray:
         """(n, N) every state at every sample (made in place once, then kept)."""
         if not self._full:

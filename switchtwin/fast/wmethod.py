@@ -534,8 +534,8 @@ def _store_knot(k, t, y, f, knot_t, knot_y, knot_f):
 def dense_samples(times, source, explicit, knot_t, knot_y, knot_f, columns, out):
     """The states' ``columns`` at ``times`` into ``out`` (n, C): a sample whose
     ``source`` is -1 read from ``explicit`` (n, N), the others on the cubic Hermite
-    interpolant between knots ``source[i]`` and ``source[i] + 1`` (the same arithmetic as
-    the integrator's own samples, :func:`switchtwin.equations.hermite`)."""
+    interpolant between knots ``source[i]`` and ``source[i] + 1`` (the integrator's own
+    samples' arithmetic, :func:`switchtwin.equations.hermite_value`)."""
     for i in range(times.size):
         j = source[i]
         if j < 0:
@@ -544,15 +544,11 @@ def dense_samples(times, source, explicit, knot_t, knot_y, knot_f, columns, out)
             continue
         t = knot_t[j]
         span = knot_t[j + 1] - t
-        s = (times[i] - t) / span
-        h10 = s * (1.0 - s) ** 2
-        h01 = s * s * (3.0 - 2.0 * s)
-        h11 = s * s * (s - 1.0)
+        h10, h01, h11 = eq.hermite_weights((times[i] - t) / span)
         for c in range(columns.size):
             m = columns[c]
-            y0 = knot_y[j, m]
-            out[i, c] = y0 + h01 * (knot_y[j + 1, m] - y0) + span * (h10 * knot_f[j, m]
-                                                                     + h11 * knot_f[j + 1, m])
+            out[i, c] = eq.hermite_value(h10, h01, h11, span, knot_y[j, m], knot_y[j + 1, m],
+                                         knot_f[j, m], knot_f[j + 1, m])
 
 
 # -- the integrator -------------------------------------------------------------------------
