@@ -69,16 +69,21 @@ class StepMetrics:
     final_error: float
 
 
-def _first_crossing(time: NDArray, signal: NDArray, level: float, rising: bool) -> float:
-    hits = np.nonzero(signal >= level if rising else signal <= level)[0]
-    if hits.size == 0:
-        return float("nan")
-    k = int(hits[0])
-    if k == 0:
-        return float(time[0])
-    s0, s1 = signal[k - 1], signal[k]
-    fraction = 0.0 if s1 == s0 else (level - s0) / (s1 - s0)
-    return float(time[k - 1] + fraction * (time[k] - time[k - 1]))
+def _first_crossings(time: NDArray, signals: NDArray, level: float) -> NDArray:
+    """(D,) when each row of ``signals`` (D, n) first reaches ``level`` from below, linear
+    between samples (``time[0]`` if it starts there, NaN if it never does)."""
+    hits = signals >= level
+    k = np.argmax(hits, axis=1)
+    out = np.full(signals.shape[0], np.nan)
+    for row in np.flatnonzero(hits.any(axis=1)):
+        at = int(k[row])
+        if at == 0:
+            out[row] = time[0]
+            continue
+        s0, s1 = signals[row, at - 1], signals[row, at]
+        fraction = 0.0 if s1 == s0 else (level - s0) / (s1 - s0)
+        out[row] = time[at - 1] + fraction * (time[at] - time[at - 1])
+    return out
 
 
 def _window(time: NDArray, start: float, end: float) -> slice:
@@ -87,26 +92,40 @@ def _window(time: NDArray, start: float, end: float) -> slice:
                  int(np.searchsorted(time, end, "right")))
 
 
-def step_metrics(time: NDArray, angle: NDArray, command_time: float, start: float,
-                 target: float, window_end: float) -> StepMetrics:
-    """Rise, settling and overshoot of ``angle`` [rad] for a step start -> target at
-    ``command_time``, judged on samples in [command_time, window_end] (see module)."""
+def step_table(time: NDArray, angles: NDArray, command_time: float, start: float,
+               target: float, window_end: float) -> list[StepMetrics]:
+    """Rise, settling and overshoot of each row of ``angles`` (D, n) [rad] for a step
+    start -> target at ``command_time``, judged on samples in [command_time,
+    window_end] (see module): one :class:`StepMetrics` per row (each row one signal on
+    ``time`` (n,); rows, so that each signal's samples are contiguous)."""
     inside = _window(time, command_time, window_end)
-    t, a = time[inside], angle[inside]
+    t, a = time[inside], angles[:, inside]
     step = target - start
     rising = step > 0
     progress = (a - start) / step
-    rise = (_first_crossing(t, progress, 0.9, True) - _first_crossing(t, progress, 0.1, True))
+    rise = _first_crossings(t, progress, 0.9) - _first_crossings(t, progress, 0.1)
     outside = np.abs(a - target) > SETTLING_BAND * abs(step)
-    if not outside.any():
-        settling = 0.0
-    elif outside[-1]:
-        settling = float("inf")
-    else:
-        settling = float(t[np.nonzero(outside)[0][-1] + 1] - command_time)
-    beyond = (a - target) if rising else (target - a)
-    overshoot = max(0.0, float(beyond.max())) / abs(step) * 100.0
-    return StepMetrics(float(rise), settling, overshoot, float(a[-1] - target))
+    last = outside.shape[1] - 1 - np.argmax(outside[:, ::-1], axis=1)
+    beyond = ((a - target) if rising else (target - a)).max(axis=1)
+    rows = []
+    for row in range(a.shape[0]):
+        if not outside[row].any():
+            settling = 0.0
+        elif outside[row, -1]:
+            settling = float("inf")
+        else:
+            settling = float(t[last[row] + 1] - command_time)
+        overshoot = max(0.0, float(beyond[row])) / abs(step) * 100.0
+        rows.append(StepMetrics(float(rise[row]), settling, overshoot,
+                                float(a[row, -1] - target)))
+    return rows
+
+
+def step_metrics(time: NDArray, angle: NDArray, command_time: float, start: float,
+                 target: float, window_end: float) -> StepMetrics:
+    """:func:`step_table` of one signal ``angle`` (n,) [rad]."""
+    return step_table(time, np.asarray(angle)[None, :], command_time, start, target,
+                      window_end)[0]
 
 
 @dataclass(frozen=True)
@@ -175,22 +194,25 @@ def _bearer_signals(result: Result, bearer: str) -> tuple[NDArray, NDArray]:
     return vertical, np.asarray(lateral)
 
 
-def move_metrics(result: Result, move: Move, live: list[str], command: NDArray
-                 ) -> MoveMetrics:
+def move_metrics(result: Result, move: Move, live: list[str], command: NDArray,
+                 bearers: dict[str, tuple[NDArray, NDArray]] | None = None) -> MoveMetrics:
     """The metrics of one move (module docstring); ``command`` [rad] is the shaped
-    command on ``result.time``."""
+    command on ``result.time``; ``bearers``: each bearer's :func:`_bearer_signals`, if
+    already read."""
     time = result.time
     window = _window(time, move.command_time, move.window_end)
     end = window.stop - 1
     args = (move.command_time, move.start, move.target, move.window_end)
-    steps, tracking = {}, {}
-    for drive in live:
-        angle = result.signal("cam_angle", drive=drive)
-        steps[drive] = step_metrics(time, angle, *args)
-        tracking[drive] = float(np.abs(angle[window] - command[window]).max())
+    drives = result.drives
+    chosen = [drives.index(d) for d in live]
+    angles = np.ascontiguousarray(result.array("cam_angle")[window, :][:, chosen].T)
+    steps = dict(zip(live, step_table(time[window], angles, *args), strict=True))
+    error = np.abs(angles - command[window]).max(axis=1, initial=0.0)
+    tracking = {drive: float(error[k]) for k, drive in enumerate(live)}
     lift, position = {}, {}
     for bearer in result.bearers:
-        vertical, lateral = _bearer_signals(result, bearer)
+        vertical, lateral = (bearers[bearer] if bearers is not None
+                             else _bearer_signals(result, bearer))
         lift[bearer] = float(vertical[window].max())
         position[bearer] = float(lateral[end])
     return MoveMetrics(move, steps, tracking, lift, position,
@@ -201,11 +223,13 @@ def throw_metrics(result: Result, moves: list[Move], live: list[list[str]],
                   command: NDArray) -> ThrowMetrics:
     """The metrics of every move of a run (``live[k]``: the drives live through move k;
     ``command`` [rad] the shaped command on ``result.time``)."""
-    per_move = tuple(move_metrics(result, move, drives, command)
+    bearers = {bearer: _bearer_signals(result, bearer) for bearer in result.bearers}
+    per_move = tuple(move_metrics(result, move, drives, command, bearers)
                      for move, drives in zip(moves, live, strict=True))
-    peaks = {drive: float(np.abs(result.signal("current", drive=drive)).max())
-             for drive in result.drives}
-    final = {bearer: float(_bearer_signals(result, bearer)[1][-1]) for bearer in result.bearers}
+    currents = result.array("current")
+    peaks = {drive: float(np.abs(currents[:, k]).max())
+             for k, drive in enumerate(result.drives)}
+    final = {bearer: float(signals[1][-1]) for bearer, signals in bearers.items()}
     first = per_move[0]
     return ThrowMetrics(first.step, peaks, first.lift, first.position, final, per_move)
 

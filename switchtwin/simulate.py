@@ -139,8 +139,11 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
           faults: Sequence[Fault] = ()) -> Result:
     """Turn a trajectory of ``system`` into a labelled :class:`Result`.
 
-    The states' own signals (currents, angles, speeds) and the rails' motion at the
-    bearers (u = Phi q) are made here; the signals of :data:`DEFERRED` come from one pass
+    The currents and cam angles are made here; the other states' own signals (motor
+    angle and speed, cam speed), the rails' motion at the bearers (u = Phi q, projected
+    from the trajectory's knots: :meth:`SwitchSystem.node_motion`) and the hoppers'
+    stretch when first read (from the trajectory alone, so in any thread); the signals
+    of :data:`DEFERRED` come from one pass
     of the compiled output equations (:meth:`SwitchSystem.outputs`) when the result is
     first asked for one of them, for its dataset, or for its energy ledger, in the work
     arrays of ``system`` (so a result is read in the thread that ran it, or after that
@@ -155,7 +158,7 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
         return trajectory.columns(chosen).reshape(n, *chosen.shape)
 
     read = drive_states(drive_part.CURRENT, drive_part.CAM_ANGLE)
-    current = read[..., 0].copy()
+    current = read[..., 0]              # a view of ``read`` (changed in place below)
     # The samples of each segment: a run's segments follow each other in time.
     if np.any(np.diff(trajectory.segment) < 0):
         raise SwitchtwinError("a trajectory's samples must be in segment order")
@@ -171,10 +174,14 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
         block[:, ~flowing] = 0.0
         block[:, forward] = np.maximum(block[:, forward], 0.0)
         block[:, reverse] = np.minimum(block[:, reverse], 0.0)
-    lateral, vertical = system.node_motion(trajectory)
-    # Made when first read (a sweep's metrics read none of them): the rest of the drive
-    # states, and the hoppers' stretch.
+    # Made when first read: the rest of the drive states (a sweep's metrics read none of
+    # them), the rails' motion at the bearers and the hoppers' stretch.
     later: dict[str, NDArray] = {}
+
+    def rail_motion(k: int) -> NDArray:
+        if "rails" not in later:
+            later["rails"] = system.node_motion(trajectory)
+        return later["rails"][k]
 
     def motion(k: int) -> NDArray:
         if "motion" not in later:
@@ -184,7 +191,7 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
 
     def stretch(k: int) -> NDArray:
         if "stretch" not in later:
-            later["stretch"] = _hopper_stretch(system, lateral, vertical)
+            later["stretch"] = _hopper_stretch(system, rail_motion(0), rail_motion(1))
         return later["stretch"][k]
 
     eager = {
@@ -193,8 +200,8 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
         "motor_speed": (("time", "drive"), lambda: motion(1)),
         "cam_angle": (("time", "drive"), read[..., 1]),
         "cam_speed": (("time", "drive"), lambda: motion(2)),
-        "lateral": (("time", "rail", "bearer"), lateral),
-        "vertical": (("time", "rail", "bearer"), vertical),
+        "lateral": (("time", "rail", "bearer"), lambda: rail_motion(0)),
+        "vertical": (("time", "rail", "bearer"), lambda: rail_motion(1)),
         "hopper_stretch_lateral": (("time", "bearer"), lambda: stretch(0)),
         "hopper_stretch_vertical": (("time", "bearer"), lambda: stretch(1)),
     }

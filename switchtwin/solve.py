@@ -168,8 +168,9 @@ class Trajectory:
         samples = self.samples
         return samples[rows] if isinstance(samples, np.ndarray) else samples.rows(rows)
 
-    def project(self, columns: slice, matrix: NDArray) -> NDArray:
-        """(n, M) ``states[:, columns] @ matrix`` at every sample."""
+    def project(self, columns, matrix: NDArray) -> NDArray:
+        """(n, M) ``states[:, columns] @ matrix`` at every sample (``columns`` a slice or
+        state indices)."""
         samples = self.samples
         if isinstance(samples, np.ndarray):
             return samples[:, columns] @ matrix

@@ -244,7 +244,7 @@ class SwitchSystem:
         self._inputs = np.full((n, eq.N_INPUTS), np.nan)
         self._inputs[:, [eq.IN_SPEED_ADD, eq.IN_COMMAND_TIME, eq.IN_COMMAND_RATE]] = 0.0
         self._node_index = self._labels()
-        self._bearer_shape_rows: list[tuple[NDArray, NDArray, int, int]] | None = None
+        self._bearer_shape_rows: tuple[NDArray, NDArray, NDArray] | None = None
 
     # -- labels ---------------------------------------------------------------------------
     def _labels(self) -> dict:
@@ -468,42 +468,40 @@ class SwitchSystem:
         """Lateral and vertical displacement [m] of each rail at each bearer (n, rails,
         bearers; NaN where a bearer does not act on a rail) for states (n, N): the modal
         superposition u = Phi q that the compiled ``port_motion`` evaluates, as one matrix
-        product per rail (no forces needed, so results can show the rails' motion without
-        the compiled output pass).  ``states`` may also be a
-        :class:`~switchtwin.solve.Trajectory`, whose samples are then projected without
-        being made whole."""
+        product over every rail's modal coordinates (no forces needed, so results can
+        show the rails' motion without the compiled output pass).  ``states`` may also be
+        a :class:`~switchtwin.solve.Trajectory`, whose samples are then projected without
+        being made whole.  Both arrays are views of one (n, 2 rails bearers) array."""
+        columns, matrix, missing = self._bearer_projection()
         if hasattr(states, "project"):
-            n, project = states.time.size, states.project
+            both = states.project(columns, matrix)
         else:
-            states = np.atleast_2d(states)
-            n = states.shape[0]
+            both = np.atleast_2d(states)[:, columns] @ matrix
+        both[:, missing] = np.nan
+        n, (rails, bearers) = both.shape[0], self._node_index["port"].shape
+        half = rails * bearers
+        return (both[:, :half].reshape(n, rails, bearers),
+                both[:, half:].reshape(n, rails, bearers))
 
-            def project(columns, matrix, x=states):
-                return x[:, columns] @ matrix
-        port = self._node_index["port"]
-        lateral = np.full((n, *port.shape), np.nan)
-        vertical = np.full_like(lateral, np.nan)
-        for r, (bearers, rows, q0, count) in enumerate(self._bearer_rows()):
-            if bearers.size:
-                both = project(slice(q0, q0 + count), rows)
-                lateral[:, r, bearers] = both[:, :bearers.size]
-                vertical[:, r, bearers] = both[:, bearers.size:]
-        return lateral, vertical
-
-    def _bearer_rows(self) -> list[tuple[NDArray, NDArray, int, int]]:
-        """Per rail: the bearers acting on it, the transposed rows of its modal shapes at
-        their ports (count, 2 k: lateral dofs, then vertical), and where its modal
-        coordinates start and how many there are (made once)."""
+    def _bearer_projection(self) -> tuple[NDArray, NDArray, NDArray]:
+        """The rails' modal coordinates (their state indices, Q), the rows of their modal
+        shapes at the bearers' ports ((Q, 2 rails bearers): lateral dofs by rail then
+        bearer, then vertical; zero where a bearer does not act on a rail) and those
+        columns (made once)."""
         if self._bearer_shape_rows is None:
             sw, port = self.packed, self._node_index["port"]
-            rows = []
+            rails, bearers = port.shape
+            columns, blocks = [], []
             for r in range(sw.rail_modes.shape[0]):
                 count, q0 = int(sw.rail_modes[r, 1]), int(sw.rail_modes[r, 2])
-                bearers = np.flatnonzero(port[r] >= 0)
-                dofs = np.concatenate([2 * port[r, bearers], 2 * port[r, bearers] + 1])
-                rows.append((bearers, np.ascontiguousarray(sw.shape[dofs, :count].T), q0,
-                             count))
-            self._bearer_shape_rows = rows
+                block = np.zeros((count, 2 * rails * bearers))
+                for b in np.flatnonzero(port[r] >= 0):
+                    block[:, r * bearers + b] = sw.shape[2 * port[r, b], :count]
+                    block[:, (rails + r) * bearers + b] = sw.shape[2 * port[r, b] + 1, :count]
+                columns.append(np.arange(q0, q0 + count))
+                blocks.append(block)
+            missing = np.flatnonzero(np.tile((port < 0).ravel(), 2))
+            self._bearer_shape_rows = (np.concatenate(columns), np.vstack(blocks), missing)
         return self._bearer_shape_rows
 
     def applied_voltages(self, times: NDArray, x: NDArray, mode: DriveMode) -> NDArray:

@@ -61,17 +61,20 @@ class DenseStates:
                       self.knot_y, self.knot_f, every, out)
         return out
 
-    def project(self, columns: slice, matrix: NDArray) -> NDArray:
-        """(n, M) ``states[:, columns] @ matrix`` ((C, M)) at every sample, the matrix
-        applied to the knots and the explicit rows, then interpolated."""
+    def project(self, columns, matrix: NDArray) -> NDArray:
+        """(n, M) ``states[:, columns] @ matrix`` ((C, M); ``columns`` a slice or C state
+        indices) at every sample, the matrix applied to the knots and the explicit rows,
+        then interpolated."""
         if self._full:
             return self.explicit[:, columns] @ matrix
         knot_y = self.knot_y[:, columns] @ matrix
         knot_f = self.knot_f[:, columns] @ matrix
         explicit = np.empty((self.times.size, matrix.shape[1]))
-        alone = self.source < 0
-        explicit[alone] = self.explicit[alone][:, columns] @ matrix
-        out = np.empty_like(explicit)
+        alone = np.flatnonzero(self.source < 0)
+        if alone.size:
+            chosen = (np.arange(self.explicit.shape[1])[columns]
+                      if isinstance(columns, slice) else np.asarray(columns))
+            explicit[alone] = self.explicit[np.ix_(alone, chosen)] @ matrix
         dense_samples(self.times, self.source, explicit, self.knot_t, knot_y, knot_f,
-                      np.arange(matrix.shape[1], dtype=np.int64), out)
-        return out
+                      np.arange(matrix.shape[1], dtype=np.int64), explicit)
+        return explicit
