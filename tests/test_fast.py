@@ -29,7 +29,8 @@ from switchtwin.design import load_design
 from switchtwin.errors import InputError
 from switchtwin import equations as eq
 from switchtwin.parts import drive as drive_part
-from switchtwin.fast import FastPath, FastSettings, NotSupportedError, compile_kernels, wmethod
+from switchtwin.fast import (RELEASED_FACTORS, RELEASED_STATES, FastPath, FastSettings,
+                             NotSupportedError, compile_kernels, wmethod)
 from switchtwin.faults import CamJam, ParameterDrift, PowerLoss, SensorFreeze
 from switchtwin.parts.pin_in_slot import PinInSlot
 from switchtwin.scenarios import build_controller, load_scenario, run_scenario
@@ -419,25 +420,37 @@ def test_w_method_tables_have_their_order_for_any_w(method, wrong_w) -> None:
     assert np.all(np.abs(local - order) < 0.35), local
 
 
-def test_auto_picks_the_method_by_the_drives_health(system) -> None:
+def test_auto_picks_the_method_and_the_released_drives_tolerances(system) -> None:
+    """ROS2 only where a sensor froze; a drive that lost its power during the run (not
+    one unpowered from the start) has its cam angle's absolute tolerance scaled by the
+    method's released factor, and nothing else changes."""
     fast = FastPath(system)
     mode = system.initial_mode()
     packed, _ = mode.packed()
     auto = FastSettings()
     assert fast.method_for(auto, packed) == "ros34pw2"
-    for column, value in ((eq.POWERED_, 0.0), (eq.FROZEN_, 0.3)):
-        sick = packed.copy()
-        sick[3, column] = value
-        assert fast.method_for(auto, sick) == "ros2"
-        assert fast.method_for(auto, sick, packed) == "ros2"       # cut or frozen in the run
-        assert fast.method_for(FastSettings(method="ros34pw2"), sick) == "ros34pw2"
-    # A drive unpowered from the start (it never had power to lose): ROS34PW2.
-    unpowered = packed.copy()
-    unpowered[3, eq.POWERED_] = 0.0
-    assert fast.method_for(auto, unpowered, unpowered) == "ros34pw2"
-    later = unpowered.copy()
+    frozen = packed.copy()
+    frozen[3, eq.FROZEN_] = 0.3
+    assert fast.method_for(auto, frozen) == "ros2"
+    assert fast.method_for(FastSettings(method="ros34pw2"), frozen) == "ros34pw2"
+    cut = packed.copy()
+    cut[3, eq.POWERED_] = 0.0
+    assert fast.method_for(auto, cut) == "ros34pw2"
+    np.testing.assert_array_equal(fast.released(cut), np.arange(6) == 3)
+    np.testing.assert_array_equal(fast.released(cut, cut), np.zeros(6, dtype=bool))
+    later = cut.copy()
     later[1, eq.POWERED_] = 0.0                                  # then another is cut
-    assert fast.method_for(auto, later, unpowered) == "ros2"
+    np.testing.assert_array_equal(fast.released(later, cut), np.arange(6) == 1)
+    base = fast.tolerances(auto, "ros34pw2")
+    atol, rtol = fast.segment_tolerances(auto, "ros34pw2", base, fast.released(later, cut))
+    own = system.layout.unit_state[1, list(RELEASED_STATES)]
+    np.testing.assert_array_equal(atol[own], RELEASED_FACTORS["ros34pw2"] * base[0][own])
+    others = np.setdiff1d(np.arange(atol.size), own)
+    np.testing.assert_array_equal(atol[others], base[0][others])
+    assert rtol is base[1]
+    assert fast.segment_tolerances(auto, "ros2", base, fast.released(later, cut)) is base
+    with pytest.raises(InputError, match="solver.fast_released_factor"):
+        FastSettings(released_factor=0.0)
 
 
 @pytest.mark.parametrize(("fault", "dragged", "runaway"), [
@@ -458,9 +471,9 @@ def test_fast_path_matches_the_reference_with_faults(fault, dragged, runaway) ->
                 if runaway else FAST)
     run = _compare(forward(faults=(fault,)), dragged, runaway, impact=impact,
                    settings=settings)
-    # ROS34PW2 until an unpowered drive or a frozen sensor, then ROS2.
-    sick = isinstance(fault, (PowerLoss, SensorFreeze))
-    assert run.result.attrs["solver_methods"] == ("ros2, ros34pw2" if sick else "ros34pw2")
+    # ROS34PW2 until a frozen sensor, then ROS2 (a power loss: ROS34PW2 throughout).
+    frozen = isinstance(fault, SensorFreeze)
+    assert run.result.attrs["solver_methods"] == ("ros2, ros34pw2" if frozen else "ros34pw2")
 
 
 def test_the_symmetric_half_reproduces_the_whole_switch() -> None:

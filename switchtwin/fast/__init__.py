@@ -54,13 +54,20 @@ class NotSupportedError(SwitchtwinError):
 #: df/dt.  ROS34PW2 without it takes 701 + 66 steps in ``normal`` against 691 + 67 at the
 #: same accuracy (0.0004 deg, 0.0066 A from the reference) and saves the units' second
 #: pass at every step's end (0.6 us of 14.8 per attempt); ROS2 needs it: without it,
-#: ``bearer1-fails`` takes 36 310 steps against 7 948 (measured).
+#: ``bearer1-fails`` took 36 310 steps against 7 948 when ROS2 ran it after the cut.
 METHOD_DEFAULTS = {"ros2": (3, True, 0.05, True, 0.8), "ros34pw2": (1, False, 0.25, False, 0.8)}
 #: Each W-method's own error control where :class:`FastSettings` leaves it: (relative
 #: tolerance, scale on the system's absolute tolerances, further scale on the
 #: currents').  See :class:`FastSettings` for how they were chosen
 #: (``benchmarks/work_precision.py``).
 METHOD_TOLERANCES = {"ros2": (1e-3, 20.0, 10.0), "ros34pw2": (1e-3, 60.0, 30.0)}
+#: Each W-method's own scale on the absolute tolerance of a drive's cam angle from the
+#: moment the drive loses its power during a run (see :class:`FastSettings`,
+#: ``released_factor``).
+RELEASED_FACTORS = {"ros2": 1.0, "ros34pw2": 0.005}
+#: The drive states ``released_factor`` scales: the cam angle (its motor's and the
+#: speeds as well: 8-51 % more steps for no better agreement, measured).
+RELEASED_STATES = (CAM_ANGLE,)
 METHODS = ("auto", *wmethod.W_METHODS)
 
 
@@ -69,17 +76,32 @@ class FastSettings:
     """Error control of the fast path.
 
     ``method``: the W-method (:data:`switchtwin.fast.wmethod.W_METHODS`), or ``"auto"``:
-    ROS2 (order 2) in a segment where a drive has lost its power during the run or a
-    sensor has frozen, ROS34PW2 (order 3) otherwise, drives unpowered from the start
-    included.  A cam whose drive is cut while it turns coasts to rest against little
-    friction, so where it stops grows with the square of its speed at release: in
-    ``bearer1-fails`` ROS34PW2 lets B1's cams end 0.090 deg and 0.084 A off the
-    reference, ROS2's pessimistic order-1 estimate 0.003 deg and 0.010 A (measured).  A
-    frozen sensor makes its drive run to its limit switch, where ROS2 is the closer.
+    ROS2 (order 2) in a segment where a sensor has frozen, ROS34PW2 (order 3) otherwise.
+    A frozen sensor makes its drive run to its limit switch, where ROS2 is the closer.
     Drives unpowered from the start (``single-bearer``) are only moved by the slots:
     there ROS34PW2 is the closer (0.041 deg, 0.032 A against ROS2's 0.120 deg, 0.061 A;
     where those dead cams come to rest is defined only to ~0.1 deg by the assumed
     friction) and takes 1094 steps against 11907 (measured).
+
+    ``released_factor`` (default: the method's own, :data:`RELEASED_FACTORS`: 0.005 for
+    ROS34PW2, 1 for ROS2) scales the absolute tolerance of a drive's cam angle from the
+    moment the drive loses its power during the run (1 urad x ``atol_scale`` 60 x 0.005
+    = 0.3 urad a step).  Nothing but friction and the slots holds such a cam (no
+    position loop corrects its angle), so its errors add up: where it comes to rest,
+    after coasting into its end stop and being dragged back by the rails, is what the
+    run is judged by.  At the method's own tolerances ROS34PW2 left B1's cams in
+    ``bearer1-fails`` 0.086 deg and the currents 0.098 A off the reference (Radau, rtol
+    1e-5), which is why such segments ran on ROS2 until now (0.0031 deg, 0.010 A, 7948 +
+    169 steps).  With the factor 0.005 on the cam angle: 1479 + 197 steps, B1's cams
+    0.0129 deg and the other cams 0.0004 deg from the reference, currents 0.0074 A; the
+    same factor on its motor angle too 1512 + 167 steps (0.0128 deg), on all five drive
+    states 1727 + 179 (0.0122 deg); 0.002 on both angles 1943 + 194 (0.0060 deg); every
+    state x0.1 (B1's x0.1 more) 1903 + 219 (0.0162 deg).  On five other power losses (one
+    motor or a bearer's pair, in forward throws and whole runs) it took 1.8-5.1x fewer
+    steps than ROS2, the cut cams 0.0004-0.0123 deg and the currents 0.0074-0.0131 A
+    from the reference (ROS2: 0.0008-0.0122 deg, 0.0089-0.0147 A).  Drives unpowered
+    from the start are not released (tightening theirs in ``single-bearer`` took 2-3x the
+    steps and left its dragged cams as far off, 0.040 deg: measured).
     ``jacobian_every`` (how many accepted steps W, the local Jacobians, is kept for),
     ``filtered_error`` (whether the error estimate is filtered through
     (I - gamma h W)^-1), ``max_step`` (the largest step [s]) and ``safety`` (the step-size
@@ -137,6 +159,7 @@ class FastSettings:
     method: str = "auto"
     filtered_error: bool | None = None
     safety: float | None = None
+    released_factor: float | None = None
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -156,6 +179,9 @@ class FastSettings:
         require_positive("solver.fast_rate_factor", self.rate_factor)
         if self.current_factor is not None:
             require_positive("solver.fast_current_factor", self.current_factor)
+        if self.released_factor is not None and not 0.0 < self.released_factor <= 1.0:
+            raise InputError("solver.fast_released_factor", self.released_factor,
+                             "a number in (0, 1]")
 
 
     def tolerances_for(self, method: str) -> tuple[float, float, float]:
@@ -165,6 +191,12 @@ class FastSettings:
         return (rtol if self.rtol is None else self.rtol,
                 atol_scale if self.atol_scale is None else self.atol_scale,
                 current_factor if self.current_factor is None else self.current_factor)
+
+    def released_for(self, method: str) -> float:
+        """``released_factor`` of ``method``: its own (:data:`RELEASED_FACTORS`) unless
+        these settings give one."""
+        return (RELEASED_FACTORS[method] if self.released_factor is None
+                else self.released_factor)
 
     def for_method(self, method: str) -> tuple[int, bool, float, bool, float]:
         """(accepted steps W is kept for, filtered error estimate, largest step [s],
@@ -289,20 +321,37 @@ class FastPath:
 
     # -- integration --------------------------------------------------------------
     @staticmethod
-    def method_for(settings: FastSettings, packed: NDArray, start: NDArray | None = None
-                   ) -> str:
-        """The W-method of a segment whose packed mode is ``packed``, in a run that began
-        in the packed mode ``start`` (default: every drive powered): ROS2 where a drive
-        lost its power during the run or a sensor froze, ROS34PW2 otherwise (see
-        :class:`FastSettings`)."""
+    def method_for(settings: FastSettings, packed: NDArray) -> str:
+        """The W-method of a segment whose packed mode is ``packed``: ROS2 where a sensor
+        froze, ROS34PW2 otherwise (see :class:`FastSettings`)."""
         if settings.method != "auto":
             return settings.method
+        frozen = not np.all(np.isnan(packed[:, eq.FROZEN_]))
+        return "ros2" if frozen else "ros34pw2"
+
+    @staticmethod
+    def released(packed: NDArray, start: NDArray | None = None) -> NDArray:
+        """(D,) the drives unpowered in the packed mode ``packed`` that were powered in
+        ``start``, the run's first segment's mode (default: every drive powered)."""
         powered = packed[:, eq.POWERED_] > 0.0
         at_start = (np.ones_like(powered) if start is None
                     else start[:, eq.POWERED_] > 0.0)
-        released = np.any(at_start & ~powered)
-        frozen = not np.all(np.isnan(packed[:, eq.FROZEN_]))
-        return "ros2" if released or frozen else "ros34pw2"
+        return at_start & ~powered
+
+    def segment_tolerances(self, settings: FastSettings, method: str,
+                           tolerances: tuple[NDArray, NDArray], released: NDArray
+                           ) -> tuple[NDArray, NDArray]:
+        """The (absolute, relative) tolerances of a segment on ``method`` whose
+        ``released`` drives (D,) lost their power during the run: ``tolerances`` with
+        those drives' own states' absolute ones times ``released_factor``."""
+        factor = settings.released_for(method)
+        if factor == 1.0 or not released.any():
+            return tolerances
+        atol, rtol = tolerances
+        atol = atol.copy()
+        atol[self.system.layout.unit_state[np.flatnonzero(released)][
+            :, list(RELEASED_STATES)].ravel()] *= factor
+        return atol, rtol
 
     def integrate(self, initial_state: NDArray, initial_mode: DriveMode, duration: float,
                   output_step: float, events: Sequence[ScheduledEvent] = (),
@@ -394,11 +443,12 @@ class FastPath:
             reserve(local.size + 2)
             if initial_packed is None:
                 initial_packed = packed
-            method = self.method_for(settings, packed, initial_packed)
+            method = self.method_for(settings, packed)
             methods.add(method)
             table, gamma, order = wmethod.W_METHODS[method]
             keep, filtered, max_step, forcing, safety = settings.for_method(method)
-            atol, rtol = tolerances[method]
+            atol, rtol = self.segment_tolerances(settings, method, tolerances[method],
+                                                 self.released(packed, initial_packed))
             count, step = wmethod.integrate_segment(
                 start, end, x, settings.initial_step, local, states[row:row + local.size],
                 source[row:row + local.size], knot_t, knot_y, knot_f, knots, 0,
