@@ -273,6 +273,15 @@ def main(argv: list[str]) -> int:
             print(f"normal: {output['profile']['normal_us_per_step']:.1f} us per accepted "
                   f"step, {output['profile']['normal_us_per_attempt']:.1f} us per attempt")
         print(f"steps limited by {output['profile']['limiting_states']}")
+    if only != set(SECTIONS) and out.exists():
+        # A partial run keeps the other sections of the file it updates.
+        kept = json.loads(out.read_text())
+        for key, value in output.items():
+            if isinstance(value, dict) and isinstance(kept.get(key), dict):
+                kept[key].update(value)
+            elif value or key not in kept:
+                kept[key] = value
+        output = kept
     out.write_text(json.dumps(output, indent=2, default=float))
     print(f"written: {out}")
     return 0
