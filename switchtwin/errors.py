@@ -36,9 +36,12 @@ class InputError(SwitchtwinError, ValueError):
 
 def require_finite(field: str, value: object) -> float:
     """Return ``value`` as a float, or raise if it is not a finite real number."""
-    if isinstance(value, bool) or not isinstance(value, Real):
+    if type(value) is float:            # the usual case, without the abstract-class checks
+        number = value
+    elif isinstance(value, bool) or not isinstance(value, Real):
         raise InputError(field, value, "a finite real number")
-    number = float(value)
+    else:
+        number = float(value)
     if not math.isfinite(number):
         raise InputError(field, value, "a finite real number (not NaN or inf)")
     return number

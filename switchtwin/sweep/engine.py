@@ -79,6 +79,16 @@ def plan(points: Iterable[Point], out: str | Path, metrics: tuple[str, ...] = ("
 #: Dask setting of the workers' statistical profiler (off on the clusters started here;
 #: ``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False`` for ``dask worker``).
 WORKER_PROFILE = "distributed.worker.profile.enabled"
+#: Dask's periodic house-keeping on the clusters started here, slowed: the event loops'
+#: responsiveness tick (20 ms by default, on the scheduler, the nannies and every
+#: worker), the resource monitor behind the dashboard (500 ms) and the memory monitor
+#: (100 ms).  At their defaults an idle 2-worker LocalCluster took 9 % of a core in the
+#: scheduler's process and 4 % in each worker (measured); these are what the tick
+#: warns of (an event loop blocked for seconds), plots nobody looks at here and
+#: memory limits no point comes near (a worker holds ~200 MB).
+QUIET_CLUSTER = {"distributed.admin.tick.interval": "1s",
+                 "distributed.admin.system-monitor.interval": "2s",
+                 "distributed.worker.memory.monitor-interval": "1s"}
 #: Dask's setting of the environment its nannies start workers with.
 PRE_SPAWN_ENVIRON = "distributed.nanny.pre-spawn-environ"
 #: glibc's allocator in a LocalCluster's workers: blocks up to 32 MB (glibc's largest
@@ -146,7 +156,7 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
     # point (2600 faults, 5 ms of system time a point, measured).  The workers keep
     # what they freed instead (:data:`WORKER_MALLOC`).
     environ = {**dask.config.get(PRE_SPAWN_ENVIRON, default={}), **WORKER_MALLOC}
-    with dask.config.set({WORKER_PROFILE: False, PRE_SPAWN_ENVIRON: environ}):
+    with dask.config.set({WORKER_PROFILE: False, PRE_SPAWN_ENVIRON: environ, **QUIET_CLUSTER}):
         cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
                                dashboard_address=None, silence_logs=logging.CRITICAL)
     client = Client(cluster)
