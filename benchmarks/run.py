@@ -235,6 +235,9 @@ def main(argv: list[str]) -> int:
     repeats = 3 if arguments.quick else arguments.repeats
     out = Path(arguments.out)
     out.parent.mkdir(parents=True, exist_ok=True)
+    # A partial run updates the sections it runs and keeps the file's others (read
+    # first, so that a file that cannot be read stops the run before it starts).
+    kept = (json.loads(out.read_text()) if only != set(SECTIONS) and out.exists() else {})
     design = load_design()
     output: dict = {"machine": {"cpus": os.cpu_count()}, "scenarios": {}, "scaling": {}}
 
@@ -263,25 +266,23 @@ def main(argv: list[str]) -> int:
         output["profile"] = kernel_profile(design)
         print("kernel profile [us per call]: " + ", ".join(
             f"{k[:-3]} {v:.2f}" for k, v in output["profile"].items() if k.endswith("_us")))
-        if "normal" in output["scenarios"]:
-            normal_fast = output["scenarios"]["normal"]["fast"]
-            output["profile"]["normal_us_per_step"] = (
-                1e6 * normal_fast["integration_wall_s"] / normal_fast["steps"])
-            output["profile"]["normal_us_per_attempt"] = (
-                1e6 * normal_fast["integration_wall_s"]
-                / (normal_fast["steps"] + normal_fast["rejected"]))
-            print(f"normal: {output['profile']['normal_us_per_step']:.1f} us per accepted "
-                  f"step, {output['profile']['normal_us_per_attempt']:.1f} us per attempt")
         print(f"steps limited by {output['profile']['limiting_states']}")
-    if only != set(SECTIONS) and out.exists():
-        # A partial run keeps the other sections of the file it updates.
-        kept = json.loads(out.read_text())
-        for key, value in output.items():
-            if isinstance(value, dict) and isinstance(kept.get(key), dict):
-                kept[key].update(value)
-            elif value or key not in kept:
-                kept[key] = value
-        output = kept
+    for key, value in output.items():
+        if isinstance(value, dict) and isinstance(kept.get(key), dict):
+            kept[key].update(value)
+        elif value or key not in kept:
+            kept[key] = value
+    output = kept
+    if "profile" in output and "normal" in output["scenarios"]:
+        # From the file's scenarios and profile, whichever this run made.
+        normal_fast = output["scenarios"]["normal"]["fast"]
+        output["profile"]["normal_us_per_step"] = (
+            1e6 * normal_fast["integration_wall_s"] / normal_fast["steps"])
+        output["profile"]["normal_us_per_attempt"] = (
+            1e6 * normal_fast["integration_wall_s"]
+            / (normal_fast["steps"] + normal_fast["rejected"]))
+        print(f"normal: {output['profile']['normal_us_per_step']:.1f} us per accepted "
+              f"step, {output['profile']['normal_us_per_attempt']:.1f} us per attempt")
     out.write_text(json.dumps(output, indent=2, default=float))
     print(f"written: {out}")
     return 0

@@ -1,7 +1,7 @@
 """Benchmarks of design exploration (not tests): sweeps through the sweep engine.
 
     .venv/bin/python benchmarks/sweep.py [--points 10000] [--workers N]
-                                         [--skip-campaign] [--skip-kill]
+                                         [--skip-campaign] [--skip-kill] [--cli]
                                          [--out benchmarks/sweep.json]
 
 Prints and writes JSON with:
@@ -16,8 +16,13 @@ Prints and writes JSON with:
   the same campaign through ``switchtwin.batch.run_batch`` (a process pool) to compare;
 - kill and resume: ``switchtwin sweep`` of 1000 forward throws in a subprocess, stopped
   by SIGTERM (handled as Ctrl-C) once two parts are stored; what it stored and said, and the rerun's
-  count and time.
+  count and time;
+- ``--cli``: the issue's 10,000 new designs of ``normal`` as a user runs them,
+  ``switchtwin sweep benchmarks/normal-10000.toml --out TMP --quiet`` in a subprocess:
+  its wall time, the engine's own (what it prints), and the CPU time and largest
+  resident set of it and its workers (``getrusage`` of the children).
 
+A run keeps the sections of ``--out`` it does not make (``--skip-*``, no ``--cli``).
 Timings are wall-clock on a shared 2-core machine (the load average is recorded).
 """
 
@@ -176,14 +181,43 @@ def kill_resume(folder: Path, points: int = 1000) -> dict[str, object]:
             "rows_after_rerun": len(read_results(out))}
 
 
+def cli_sweep(folder: Path) -> dict[str, object]:
+    """``switchtwin sweep benchmarks/normal-10000.toml`` as a user runs it (module doc)."""
+    import re
+    import resource
+
+    spec = ROOT / "benchmarks" / "normal-10000.toml"
+    command = [str(Path(sys.executable).with_name("switchtwin")), "sweep", str(spec),
+               "--out", str(folder / "normal-10000"), "--quiet"]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    clock = time.perf_counter()
+    done = subprocess.run(command, capture_output=True, text=True, check=True)
+    wall = time.perf_counter() - clock
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    found = re.search(r"(\d+) run now in ([0-9.]+) s on (\d+) workers", done.stdout)
+    failed = re.search(r"; (\d+) failed", done.stdout)
+    points = int(found.group(1))
+    return {"points": points, "wall_s": wall, "engine_wall_s": float(found.group(2)),
+            "workers": int(found.group(3)), "points_per_s": points / wall,
+            "failed": int(failed.group(1)) if failed else None,
+            "user_cpu_s": after.ru_utime - before.ru_utime,
+            "system_cpu_s": after.ru_stime - before.ru_stime,
+            "max_rss_kB": after.ru_maxrss,
+            "command": "switchtwin sweep benchmarks/normal-10000.toml --out DIR --quiet"}
+
+
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--points", type=int, default=10_000)
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--skip-campaign", action="store_true")
     parser.add_argument("--skip-kill", action="store_true")
+    parser.add_argument("--cli", action="store_true",
+                        help="also time switchtwin sweep of benchmarks/normal-10000.toml")
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "sweep.json"))
     arguments = parser.parse_args(argv)
+    out = Path(arguments.out)
+    kept = json.loads(out.read_text()) if out.exists() else {}
     results: dict[str, object] = {"load_average_start": os.getloadavg()}
     with tempfile.TemporaryDirectory() as temporary:
         folder = Path(temporary)
@@ -213,8 +247,16 @@ def main(argv: list[str]) -> int:
                   f"({kill['message']!r}); rerun skipped {kill['rerun_skipped']}, ran "
                   f"{kill['rerun_ran']} in {kill['rerun_s']:.1f} s -> "
                   f"{kill['rows_after_rerun']} rows", flush=True)
+        if arguments.cli:
+            results["normal_10000_cli"] = cli = cli_sweep(folder)
+            print(f"switchtwin sweep of {cli['points']} normal points: {cli['wall_s']:.1f} s "
+                  f"({cli['engine_wall_s']:.1f} s in the engine, {cli['points_per_s']:.1f} "
+                  f"points/s), {cli['user_cpu_s']:.1f} s user and {cli['system_cpu_s']:.1f} "
+                  f"s system CPU, {cli['failed']} failed", flush=True)
     results["load_average_end"] = os.getloadavg()
-    Path(arguments.out).write_text(json.dumps(results, indent=2))
+    if "kill_resume" in results:
+        kept.pop("kill_resume_note", None)          # a note on an earlier measurement
+    out.write_text(json.dumps({**kept, **results}, indent=2))
     print(f"written: {arguments.out}")
     return 0
 

@@ -387,8 +387,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="integration path: the compiled fast path (default) or the "
                      "reference solver (SciPy Radau)")
     run.add_argument("--method", choices=("auto", "ros2", "ros34pw2"), default="auto",
-                     help="the fast path's W-method: ROS34PW2 while every drive is powered "
-                     "and reads its angle, else ROS2 (auto, default), or one of them")
+                     help="the fast path's W-method: ROS34PW2, and ROS2 in a segment where "
+                     "a sensor froze (auto, default), or one of them")
     run.add_argument("--rtol", type=float, default=1e-5,
                      help="relative tolerance of the reference solver (default 1e-5)")
     run.add_argument("--output-step", type=float, default=2e-3,

@@ -128,8 +128,9 @@ def fast_path(system: SwitchSystem) -> FastPath:
 
 #: The signals a result computes only when first asked for (forces, torques, voltages:
 #: one pass of the compiled output equations over every sample, about as dear as the
-#: integration); the rest (currents, angles, speeds, rail motion at the bearers) are read
-#: off the states when the run is labelled.
+#: integration); the rest (currents, angles, speeds, rail motion at the bearers) come
+#: from the states: currents and cam angles when the run is labelled, the others when
+#: first read.
 DEFERRED = ("voltage", "gearhead_torque", "load_torque", "friction_torque",
             "pin_force_lateral", "pin_force_vertical", "deck_force",
             "hopper_force_lateral", "hopper_force_vertical")

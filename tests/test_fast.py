@@ -476,6 +476,18 @@ def test_fast_path_matches_the_reference_with_faults(fault, dragged, runaway) ->
     assert run.result.attrs["solver_methods"] == ("ros2, ros34pw2" if frozen else "ros34pw2")
 
 
+def test_fast_path_matches_the_reference_on_bearer1_fails() -> None:
+    """The whole bundled fault scenario (12 s): B1's cut cams are dragged to 179 deg by
+    the slots, left there through the hold, then dragged back on the return, overrun
+    into their end stops and come to rest where friction leaves them.  No loop corrects
+    their angles, so the fast path holds them to a tighter tolerance from the cut
+    (``released_factor``): dragged cams to 0.02 deg, the other drives to the acceptance
+    tolerances, on ROS34PW2 throughout and at most a quarter of ROS2's steps."""
+    run = _compare(load_scenario("bearer1-fails"), dragged=("B1M1", "B1M2"))
+    assert run.result.attrs["solver_methods"] == "ros34pw2"
+    assert run.result.attrs["solver_steps"] < 2500            # ROS2 after the cut: 7948
+
+
 def test_the_symmetric_half_reproduces_the_whole_switch() -> None:
     """Identical rails and drive pairs in a symmetric mode: the half-switch kernel gives
     the whole switch's run; a single-motor fault breaks the symmetry from its time.
@@ -523,8 +535,8 @@ def test_samples_made_from_the_knots_are_the_integrators_own() -> None:
     knotted = run()
     dense = knotted.samples
     assert not isinstance(dense, np.ndarray)
-    # Both kinds: ROS34PW2's long steps before the cut kept as knots, ROS2's short ones
-    # after it (a sample or none each) written out.
+    # Both kinds: long steps kept as knots, short ones (a sample or none each: the
+    # released cam's tight tolerance after the cut) written out.
     from_knots = np.count_nonzero(dense.source >= 0)
     assert 0.3 * dense.source.size < from_knots < dense.source.size - 100
     assert dense.knot_t.size < 0.2 * from_knots

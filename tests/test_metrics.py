@@ -59,15 +59,31 @@ def test_second_order_overshoot_is_the_closed_form(time):
     assert metrics.final_error == pytest.approx(angle[-1] - STEP, abs=0.0)
 
 
-def test_a_table_of_drives_is_each_drive_alone(time):
-    """Rows of one table (one drive each) equal the one-signal calls, including a drive
-    that never reaches 90 % (NaN rise, never settles) and one already there."""
-    angles = np.stack([response(time, lambda t, tau=tau: 1.0 - np.exp(-t / tau))
-                       for tau in (0.1, 0.3, 0.9)]
-                      + [0.5 * STEP * np.ones_like(time), STEP * np.ones_like(time)])
-    table = step_table(time, angles, COMMAND_S, 0.0, STEP, END_S)
-    for row, metrics in zip(angles, table, strict=True):
-        alone = step_metrics(time, row, COMMAND_S, 0.0, STEP, END_S)
-        np.testing.assert_equal(dataclasses.astuple(metrics), dataclasses.astuple(alone))
-    assert np.isnan(table[3].rise_time) and table[3].settling_time == float("inf")
-    assert table[4].settling_time == 0.0
+def test_each_row_of_a_table_is_its_own_closed_form(time):
+    """One table of several drives (rows): each row's figures are its own closed form,
+    whatever the other rows do: three first-order responses, an overshooting
+    second-order one (its band left last at a different sample), one that never reaches
+    90 % (NaN rise, never settles) and one already there; and the return throw of the
+    same signals mirrored."""
+    taus = (0.1, 0.3, 0.9)
+    zeta, omega = 0.3, 6.0
+    damped = omega * np.sqrt(1.0 - zeta**2)
+    rows = [response(time, lambda t, tau=tau: 1.0 - np.exp(-t / tau)) for tau in taus]
+    rows.append(response(time, lambda t: 1.0 - np.exp(-zeta * omega * t)
+                         * np.sin(damped * t + np.arccos(zeta)) / np.sqrt(1.0 - zeta**2)))
+    rows += [0.5 * STEP * np.ones_like(time), STEP * np.ones_like(time)]
+    angles = np.stack(rows)
+    overshoot = 100.0 * np.exp(-np.pi * zeta / np.sqrt(1.0 - zeta**2))
+    for table in (step_table(time, angles, COMMAND_S, 0.0, STEP, END_S),
+                  step_table(time, STEP - angles, COMMAND_S, STEP, 0.0, END_S)):
+        for tau, metrics in zip(taus, table[:3], strict=True):
+            assert metrics.rise_time == pytest.approx(tau * np.log(9.0), abs=1e-6)
+            assert metrics.settling_time == pytest.approx(tau * np.log(50.0), abs=DT)
+            assert metrics.overshoot_percent == 0.0
+        assert table[3].overshoot_percent == pytest.approx(overshoot, abs=1e-4)
+        assert table[3].settling_time > table[0].settling_time
+        assert np.isnan(table[4].rise_time) and table[4].settling_time == float("inf")
+        assert table[5].settling_time == 0.0 and table[5].overshoot_percent == 0.0
+        single = step_metrics(time, angles[1], COMMAND_S, 0.0, STEP, END_S)
+        assert dataclasses.astuple(single) == dataclasses.astuple(
+            step_table(time, angles, COMMAND_S, 0.0, STEP, END_S)[1])

@@ -115,16 +115,49 @@ def test_deferred_signals_are_made_on_first_use_and_agree_sample_by_sample() -> 
     assert result.array("deck_force").shape == (result.time.size, 2, 3)
     dataset = result.dataset
     np.testing.assert_array_equal(result.array("deck_force"), dataset["deck_force"].to_numpy())
+    check_node_motion(load_design(), voltage)
+
+
+def mixed_design():
+    """The bundled design with rails of different meshes (so different mode counts) and
+    B3 acting on rail B only."""
+    from switchtwin.design import parse_design
+    from switchtwin.sweep.spec import read_design_data
+
+    data, source = read_design_data("repoint")
+    data["rails"] = [{"name": "A"}, {"name": "B", "elements": 22}]
+    data["bearers"][2]["rails"] = ["B"]
+    return parse_design(data, source)
+
+
+def test_node_motion_on_uneven_rails_and_a_one_rail_bearer() -> None:
+    design = mixed_design()
+    system = check_node_motion(design,
+                               VoltageProfile(lambda t: np.full(len(design.drives), 10.0)))
+    assert len(set(system.packed.rail_modes[:, 1].tolist())) == 2      # modes differ
+    assert (system._node_index["port"] < 0).sum() == 1                  # B3 not on A
+
+
+def check_node_motion(design, voltage):
+    """The rails' motion at the bearers by one projection of the modal coordinates
+    (:meth:`SwitchSystem.node_motion`) against the compiled port motion, NaN where a
+    bearer does not act on a rail."""
     from switchtwin.system import SwitchSystem
 
-    system = SwitchSystem(load_design(), voltage)
+    system = SwitchSystem(design, voltage)
     states = np.tile(system.equilibrium(), (5, 1))
     rng = np.random.default_rng(3)
     for q in system.layout.rail_q:                          # random modal amplitudes
         states[:, q] += 1e-3 * rng.standard_normal((5, q.stop - q.start))
     lateral, vertical = system.node_motion(states)
     compiled = system.interaction(states)
-    scale = np.abs(compiled.node_lateral).max()
+    scale = np.nanmax(np.abs(compiled.node_lateral))
     np.testing.assert_allclose(lateral, compiled.node_lateral, rtol=0, atol=1e-12 * scale)
     np.testing.assert_allclose(vertical, compiled.node_vertical, rtol=0,
-                               atol=1e-12 * np.abs(compiled.node_vertical).max())
+                               atol=1e-12 * np.nanmax(np.abs(compiled.node_vertical)))
+    port = system._node_index["port"]
+    for motion in (lateral, vertical):
+        np.testing.assert_array_equal(np.isnan(motion[0]), port < 0)
+    one = system.node_motion(states[0])                     # one state: one row
+    np.testing.assert_allclose(one[0][0], lateral[0], rtol=1e-13)   # (BLAS: gemv, gemm)
+    return system

@@ -493,11 +493,22 @@ def test_local_workers_keep_the_memory_they_free() -> None:
     were page-faulted in afresh at every point (5 ms of system time a point): a
     LocalCluster's workers start with a heap that keeps them, and a worker started
     elsewhere sets the same through mallopt."""
-    from switchtwin.sweep.engine import WORKER_MALLOC, dask_client
+    from switchtwin.sweep.engine import QUIET_CLUSTER, WORKER_MALLOC, dask_client
     from switchtwin.sweep.evaluate import keep_freed_memory
+
+    def config():
+        import dask
+
+        return {key: dask.config.get(key) for key in QUIET_CLUSTER}
 
     with dask_client(workers=1) as client:
         seen = client.run(lambda: {name: os.environ.get(name) for name in WORKER_MALLOC})
+        # Dask's house-keeping slowed on the workers (their configuration) and the
+        # scheduler (made under it, in this process: its event loop's tick) alike.
+        assert list(client.run(config).values()) == [QUIET_CLUSTER]
+        ticks = [client.run_on_scheduler(lambda dask_scheduler: dask_scheduler._tick_interval),
+                 *client.run(lambda dask_worker: dask_worker._tick_interval).values()]
+        assert ticks == [1.0, 1.0]                            # [s], 0.02 by default
     assert list(seen.values()) == [WORKER_MALLOC]
     assert int(WORKER_MALLOC["MALLOC_MMAP_THRESHOLD_"]) >= 16 * 2**20   # > normal's states
     if sys.platform.startswith("linux"):

@@ -99,9 +99,13 @@ class FastSettings:
     state x0.1 (B1's x0.1 more) 1903 + 219 (0.0162 deg).  On five other power losses (one
     motor or a bearer's pair, in forward throws and whole runs) it took 1.8-5.1x fewer
     steps than ROS2, the cut cams 0.0004-0.0123 deg and the currents 0.0074-0.0131 A
-    from the reference (ROS2: 0.0008-0.0122 deg, 0.0089-0.0147 A).  Drives unpowered
-    from the start are not released (tightening theirs in ``single-bearer`` took 2-3x the
-    steps and left its dragged cams as far off, 0.040 deg: measured).
+    from the reference (ROS2: 0.0008-0.0122 deg, 0.0089-0.0147 A).  Those cuts open the
+    circuit (the design's terminal); with shorted terminals (a braking motor) both
+    methods are far from the reference, ROS2 the farther (measured at this change:
+    0.044 deg and 0.48 A, ROS2 0.29 deg and 2.1 A).  Drives unpowered from the start are
+    not released (tightening theirs in ``single-bearer`` took 2-3x the steps and left its
+    dragged cams as far off, 0.040 deg: measured).  The step-by-step
+    :class:`switchtwin.stepper.Stepper` (the FMU) runs ROS2 and does not apply it.
     ``jacobian_every`` (how many accepted steps W, the local Jacobians, is kept for),
     ``filtered_error`` (whether the error estimate is filtered through
     (I - gamma h W)^-1), ``max_step`` (the largest step [s]) and ``safety`` (the step-size
@@ -122,8 +126,8 @@ class FastSettings:
     path meets its agreement with the reference (0.01 deg, 0.05 A) on every fault case
     the tests hold it to (:data:`switchtwin.simulate.LEDGER_TOLERANCES`; the earlier
     ``atol_scale`` 50 and ``rate_factor`` 10 took 1.2-2.3x fewer steps and missed both
-    on some runs).  ROS34PW2, which runs the healthy segments and those whose drives were
-    unpowered from the start, takes rtol 1e-3, ``atol_scale`` 60 and ``current_factor``
+    on some runs).  ROS34PW2, which runs every segment but those with a frozen sensor,
+    takes rtol 1e-3, ``atol_scale`` 60 and ``current_factor``
     30 (currents to 1.8 mA besides their 1e-3), chosen by a work-precision study
     (``benchmarks/work_precision.py``, its output ``benchmarks/work_precision.json``:
     steps and largest differences from the reference, Radau at rtol 1e-5, on the three
@@ -133,7 +137,7 @@ class FastSettings:
     energy drawn and -0.40 % of the net energy supplied (the test's limit is 0.5 %);
     ``single-bearer`` 1068 + 116 steps, 0.039 deg (its unpowered, dragged B3 cams, whose
     resting angle the assumed friction defines only to ~0.1 deg) and 0.024 A;
-    ``bearer1-fails`` (ROS34PW2 until the cut) 0.0031 deg and 0.010 A; the random
+    ``bearer1-fails`` (then ROS2 after the cut) 0.0031 deg and 0.010 A; the random
     topologies at their test's rtol 3e-4 within 0.0035 deg and 0.021 A.  With the
     currents' factor 10 (the earlier default) ``normal`` took 701 + 66 steps (0.0066 A,
     -0.29 % of the net); 20 gave 665 + 63 steps but 0.051 A on ``single-bearer`` (its
@@ -179,7 +183,9 @@ class FastSettings:
         require_positive("solver.fast_rate_factor", self.rate_factor)
         if self.current_factor is not None:
             require_positive("solver.fast_current_factor", self.current_factor)
-        if self.released_factor is not None and not 0.0 < self.released_factor <= 1.0:
+        if self.released_factor is not None and not (
+                0.0 < require_positive("solver.fast_released_factor", self.released_factor)
+                <= 1.0):
             raise InputError("solver.fast_released_factor", self.released_factor,
                              "a number in (0, 1]")
 
@@ -349,8 +355,9 @@ class FastPath:
             return tolerances
         atol, rtol = tolerances
         atol = atol.copy()
-        atol[self.system.layout.unit_state[np.flatnonzero(released)][
-            :, list(RELEASED_STATES)].ravel()] *= factor
+        chosen = self.system.layout.unit_state[np.flatnonzero(released)][
+            :, list(RELEASED_STATES)].ravel()
+        atol[chosen[chosen >= 0]] *= factor
         return atol, rtol
 
     def integrate(self, initial_state: NDArray, initial_mode: DriveMode, duration: float,

@@ -29,7 +29,8 @@ class DenseStates:
                  knot_y: NDArray, knot_f: NDArray) -> None:
         self.times, self.source, self.explicit = times, source, explicit
         self.knot_t, self.knot_y, self.knot_f = knot_t, knot_y, knot_f
-        self._full = not np.any(source >= 0)
+        self._knotted = bool(np.any(source >= 0))
+        self._full = not self._knotted
 
     def full(self) -> NDArray:
         """(n, N) every state at every sample (made in place once, then kept)."""
@@ -64,8 +65,10 @@ class DenseStates:
     def project(self, columns, matrix: NDArray) -> NDArray:
         """(n, M) ``states[:, columns] @ matrix`` ((C, M); ``columns`` a slice or C state
         indices) at every sample, the matrix applied to the knots and the explicit rows,
-        then interpolated."""
-        if self._full:
+        then interpolated (from the knots whenever there are any, so that the values do
+        not depend on whether the whole array was made first: the two orders of the
+        product and the interpolation differ in the last bits)."""
+        if not self._knotted:
             return self.explicit[:, columns] @ matrix
         knot_y = self.knot_y[:, columns] @ matrix
         knot_f = self.knot_f[:, columns] @ matrix
