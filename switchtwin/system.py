@@ -244,7 +244,7 @@ class SwitchSystem:
         self._inputs = np.full((n, eq.N_INPUTS), np.nan)
         self._inputs[:, [eq.IN_SPEED_ADD, eq.IN_COMMAND_TIME, eq.IN_COMMAND_RATE]] = 0.0
         self._node_index = self._labels()
-        self._bearer_shape_rows: tuple[NDArray, NDArray, NDArray] | None = None
+        self._bearer_projection_made: tuple[NDArray, NDArray, NDArray] | None = None
 
     # -- labels ---------------------------------------------------------------------------
     def _labels(self) -> dict:
@@ -488,7 +488,7 @@ class SwitchSystem:
         shapes at the bearers' ports ((Q, 2 rails bearers): lateral dofs by rail then
         bearer, then vertical; zero where a bearer does not act on a rail) and those
         columns (made once)."""
-        if self._bearer_shape_rows is None:
+        if self._bearer_projection_made is None:
             sw, port = self.packed, self._node_index["port"]
             rails, bearers = port.shape
             columns, blocks = [], []
@@ -501,8 +501,8 @@ class SwitchSystem:
                 columns.append(np.arange(q0, q0 + count))
                 blocks.append(block)
             missing = np.flatnonzero(np.tile((port < 0).ravel(), 2))
-            self._bearer_shape_rows = (np.concatenate(columns), np.vstack(blocks), missing)
-        return self._bearer_shape_rows
+            self._bearer_projection_made = (np.concatenate(columns), np.vstack(blocks), missing)
+        return self._bearer_projection_made
 
     def applied_voltages(self, times: NDArray, x: NDArray, mode: DriveMode) -> NDArray:
         """The applied voltage at each of ``times`` (n,) for states ``x`` (n, N) [V]."""
@@ -688,7 +688,7 @@ class SwitchSystem:
         clone.__dict__.update(self.__dict__)
         clone.__dict__.pop("_fast_path", None)
         clone.__dict__.pop("_rest_state", None)
-        clone._bearer_shape_rows = None          # remade from the clone's own layout
+        clone._bearer_projection_made = None          # remade from the clone's own layout
         clone.controller = controller
         if not same_kind or cascade is not None:
             command = None if cascade is None else (

@@ -567,7 +567,7 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, out_source, knot_t, k
     ``n_out``, either into ``out_states[i]`` (``out_source[i] = -1``) or, for a step
     that holds enough samples to make it cheaper, as the step's two ends (the knots
     ``knot_t``, ``knot_y``, ``knot_f``: time, state and rates; the samples are made from
-    them when asked for, :class:`switchtwin.solve.DenseStates`), ``out_source[i]`` then
+    them when asked for, :class:`switchtwin.fast.dense.DenseStates`), ``out_source[i]`` then
     being the step's first knot: a step's knots cost two vectors (one if its start is
     already the last knot), a sample one.  ``knots`` (3,) int64 holds the knots stored
     (carried over calls), whether the last is this step's start, and the knots a full
