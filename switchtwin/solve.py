@@ -224,19 +224,26 @@ def _first_crossing(watch: StateWatch, mode: Any, before: NDArray, after: NDArra
                     dense: Callable[[float], NDArray], t_old: float, t_new: float
                     ) -> tuple[float, int, int] | None:
     """The earliest guard crossing in (t_old, t_new], located on the solver's dense
-    output to 1e-10 of the step by bisection: (t, index, guard) or None."""
+    output to 1e-10 of the step by bisection: (t, index, guard) or None.
+
+    The bisection runs on the step's fraction (35 halvings), so it ends however short
+    the step is beside its time: on times themselves, a step of 1e-6 s at t = 7 s has
+    1e-10 of itself below the spacing of doubles there, and halving would never end."""
     best: tuple[float, int, int] | None = None
+    span = t_new - t_old
     for index, guard in zip(*np.nonzero(watch.crossings(before, after)), strict=True):
-        lo, hi = t_old, t_new
-        while hi - lo > 1e-10 * (t_new - t_old):
+        lo, hi = 0.0, 1.0
+        while hi - lo > 1e-10:
             mid = 0.5 * (lo + hi)
-            value = watch.guards(mid, mode, dense(mid))[index, guard]
+            moment = t_old + mid * span
+            value = watch.guards(moment, mode, dense(moment))[index, guard]
             if watch.crossed(guard, before[index, guard], value):
                 hi = mid
             else:
                 lo = mid
-        if best is None or hi < best[0]:
-            best = (hi, int(index), int(guard))
+        moment = t_new if hi == 1.0 else t_old + hi * span
+        if best is None or moment < best[0]:
+            best = (moment, int(index), int(guard))
     return best
 
 
