@@ -4,10 +4,10 @@
                                                 [--processes 2] [--only NAME ...]
 
 Each case is a whole 12-s run (the ``normal`` commands: throw, hold, return) with its
-faults, on a bundled design.  Each runs three times: the fast path at its defaults, the
+faults, on a bundled design.  Each runs five ways: the fast path at its defaults, the
 fast path at 10x tighter tolerances (``FastSettings.tightened``), the reference
-(SciPy Radau at rtol 1e-7) and the reference at rtol 1e-8 (how far the reference itself
-is defined: its spread).  Written per case: the largest current [A] and cam-angle
+(SciPy Radau at rtol 1e-7) and the reference at rtol 1e-8 and 1e-9 (how far the reference
+itself is defined: its spread).  Written per case: the largest current [A] and cam-angle
 [deg] differences over every drive and every sample of the common 1-ms output grid (no
 window left out around events), with where they are, for fast against reference and
 tightened against reference (does tightening move the fast path toward it?), the cam
@@ -46,8 +46,11 @@ REPEATS = 3
 FAST = SolverSettings(path="fast", output_step=STEP)
 TIGHT_FAST = SolverSettings(path="fast", output_step=STEP, fast=FastSettings().tightened(10))
 REFERENCE = SolverSettings(path="reference", rtol=1e-7, output_step=STEP)
-#: The reference against itself: how well the run is defined at all.
-TIGHTER_REFERENCE = SolverSettings(path="reference", rtol=1e-8, output_step=STEP)
+#: The reference against itself, 10x and 100x tighter: how well the run is defined at
+#: all.  (Both: in B1 shorted at 1.8 s the rtol-1e-8 run stands 0.15 A off the rtol-1e-7
+#: and 1e-9 runs, which agree within 0.0014 A.)
+TIGHTER_REFERENCES = {"1e-8": SolverSettings(path="reference", rtol=1e-8, output_step=STEP),
+                      "1e-9": SolverSettings(path="reference", rtol=1e-9, output_step=STEP)}
 #: The time shift [s] within which the cam angles' curves are compared besides.
 SHIFT = 5e-3
 
@@ -90,6 +93,15 @@ def cases() -> dict[str, tuple[str, object]]:
         "long-stub bearer1-fails": ("long-stub", load_scenario("bearer1-fails")),
         "single-drive normal": ("repoint-single-drive", normal),
         "paper-cams bearer1-fails": ("repoint-paper-cams", load_scenario("bearer1-fails")),
+        # Held out: added after the defaults were chosen on the cases above, to check them.
+        "B1 shorted 1.4 s": ("repoint", faulty(PowerLoss(both, 1.4, terminal="short"))),
+        "B2 shorted 2.0 s": ("repoint", faulty(PowerLoss(("B2M1", "B2M2"), 2.0,
+                                                           terminal="short"))),
+        "B1M1 diode 2.4 s": ("repoint", faulty(PowerLoss(("B1M1",), 2.4, terminal="diode"))),
+        "long-stub B1 shorted 1.8 s": ("long-stub", faulty(PowerLoss(both, 1.8,
+                                                                     terminal="short"))),
+        "paper-cams B3 shorted 2.2 s": ("repoint-paper-cams", faulty(PowerLoss(
+            ("B3M1", "B3M2"), 2.2, terminal="short"))),
     }
 
 
@@ -98,7 +110,8 @@ def measure(name: str) -> dict:
     design = load_design(design_name)
     runs, walls = {}, {}
     for key, settings in (("fast", FAST), ("tight", TIGHT_FAST), ("reference", REFERENCE),
-                          ("tighter reference", TIGHTER_REFERENCE)):
+                          *((f"reference {rtol}", tighter)
+                            for rtol, tighter in TIGHTER_REFERENCES.items())):
         times = []
         for _ in range(REPEATS if key in ("fast", "tight") else 1):
             start = time.perf_counter()
@@ -123,11 +136,12 @@ def measure(name: str) -> dict:
                     "events": runs[key].attrs["events"].count(" at ")}
     if reference is not None:
         row["reference_events"] = reference.attrs["events"].count(" at ")
-        if runs["tighter reference"] is not None:
-            current, _, angle, angle_at, _ = largest_changes(
-                reference, runs["tighter reference"], STEP)
-            row["reference_spread"] = {"current_A": current, "cam_angle_deg": angle,
-                                       "cam_angle_at": angle_at}
+        for rtol in TIGHTER_REFERENCES:
+            if runs[f"reference {rtol}"] is not None:
+                current, _, angle, angle_at, _ = largest_changes(
+                    reference, runs[f"reference {rtol}"], STEP)
+                row[f"reference_spread_{rtol}"] = {"current_A": current, "cam_angle_deg": angle,
+                                                   "cam_angle_at": angle_at}
     print(json.dumps(row), flush=True)
     return row
 

@@ -441,16 +441,16 @@ def build_parser() -> argparse.ArgumentParser:
                      help="integration path: the compiled fast path (default) or the "
                      "reference solver (SciPy Radau)")
     run.add_argument("--method", choices=("auto", "ros2", "ros34pw2"), default="auto",
-                     help="the fast path's W-method: ROS34PW2, and ROS2 in a segment where "
-                     "a sensor froze (auto, default), or one of them")
+                     help="the fast path's W-method: ROS34PW2 in every segment (auto, "
+                     "default), or one of them")
     run.add_argument("--rtol", type=float, default=1e-5,
                      help="relative tolerance of the reference solver (default 1e-5)")
     run.add_argument("--fast-rtol", type=float, default=None, metavar="RTOL",
                      help="relative tolerance of the fast path (default: each W-method's "
-                     "own, 1e-4 for ROS34PW2, 1e-3 for ROS2)")
+                     "own, 3e-5 for ROS34PW2, 1e-3 for ROS2)")
     run.add_argument("--fast-atol-scale", type=float, default=None, metavar="SCALE",
                      help="scale on the fast path's absolute tolerances (default: each "
-                     "W-method's own, 6 for ROS34PW2, 20 for ROS2)")
+                     "W-method's own, 2 for ROS34PW2, 20 for ROS2)")
     run.add_argument("--check-accuracy", type=float, nargs="?", const=10.0, default=None,
                      metavar="FACTOR",
                      help="rerun each scenario at FACTOR (default 10) times tighter "

@@ -45,8 +45,8 @@ PATHS = ("fast", "reference")
 #: the reference (0.01 deg, 0.05 A) on a jammed cam, a runaway and a random topology.
 #: (The currents' absolute tolerance is ``current_factor`` 10 times the others', as it
 #: was when these were measured; ROS34PW2's own default is 30 since.)
-#: Since the fast path's defaults were made ten times tighter (ROS34PW2 at rtol 1e-4,
-#: atol_scale 6: :class:`FastSettings`), atol_scale 20 would loosen them: these are the
+#: Since the fast path's defaults were made 30 times tighter (ROS34PW2 at rtol 3e-5,
+#: atol_scale 2: :class:`FastSettings`), atol_scale 20 would loosen them: these are the
 #: defaults but for the currents' factor 10 (measured on single-bearer at 1-ms samples:
 #: residual -0.053 J of 262.7 J net, where atol_scale 20 left -1.6 J, 0.62 % of the net).
 LEDGER_TOLERANCES = {"current_factor": 10.0}

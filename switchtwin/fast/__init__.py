@@ -60,7 +60,7 @@ METHOD_DEFAULTS = {"ros2": (3, True, 0.05, True, 0.8), "ros34pw2": (1, False, 0.
 #: tolerance, scale on the system's absolute tolerances, further scale on the
 #: currents').  See :class:`FastSettings` for how they were chosen
 #: (``benchmarks/work_precision.py``).
-METHOD_TOLERANCES = {"ros2": (1e-3, 20.0, 10.0), "ros34pw2": (1e-4, 6.0, 30.0)}
+METHOD_TOLERANCES = {"ros2": (1e-3, 20.0, 10.0), "ros34pw2": (3e-5, 2.0, 30.0)}
 #: Each W-method's own scale on the absolute tolerance of a drive's cam angle from the
 #: moment the drive loses its power during a run (see :class:`FastSettings`,
 #: ``released_factor``).
@@ -85,24 +85,28 @@ class FastSettings:
     :class:`switchtwin.stepper.Stepper` (the FMU) and on request.
 
     The defaults (:data:`METHOD_TOLERANCES`) are held to a converged reference (SciPy
-    Radau at rtol 1e-7) over whole 12-s runs in every fault regime: sixteen runs on the
-    four bundled designs (power lost with open, diode and shorted terminals at several
-    times, braked, jam, frozen sensor, drift, a bearer unpowered from the start), the
-    table and its command in ``benchmarks/fault_matrix.json``.  ROS34PW2 runs at rtol 1e-4,
-    ``atol_scale`` 6 and ``current_factor`` 30: ten times tighter than the work-precision
-    study's earlier choice (rtol 1e-3, ``atol_scale`` 60), which left the currents 0.13-
-    0.43 A off the reference in the diode, shorted and frozen-sensor runs (0.19 A where
-    B1's terminals short at 1.8 s, 0.43 A where B3's do at 2.2 s) for 1.5-2x fewer steps.
-    Measured at these defaults (``benchmarks/fault_matrix.json``): thirteen of the
-    sixteen runs within 0.007 A and 0.012 deg of the reference; B1 on diodes at 1.8 s
-    0.050 A; with shorted terminals the currents are further off: B3 shorted at 2.2 s 0.094 A
-    (0.008 A at 10x tighter), B1 shorted at 1.8 s 0.098 A and 0.018 deg, where the
-    reference itself moves by 0.15 A and 0.044 deg between rtol 1e-7 and 1e-8 (a run
-    that is ill-conditioned in itself: its dragged, braking motors and the slots'
-    contact).  Every run moves toward the reference when tightened again
-    (``tightened``, ``run --check-accuracy``).  The cost: 1.6-1.9x the steps of the
-    earlier defaults (``normal`` 1,577), each 12-s run 0.1-0.9 s of wall time, the
-    reference (Radau at rtol 1e-7) 1.7-5.6 s.
+    Radau at rtol 1e-7, itself checked at 1e-8 and 1e-9) over whole 12-s runs in every
+    fault regime: twenty-one runs on the four bundled designs (power lost with open,
+    diode and shorted terminals at several times, braked, jam, frozen sensor, drift, a
+    bearer unpowered from the start), the table and its command in
+    ``benchmarks/fault_matrix.json``.  ROS34PW2 runs at rtol 3e-5, ``atol_scale`` 2 and
+    ``current_factor`` 30: one uniform factor of 3 on the previous defaults (rtol 1e-4,
+    ``atol_scale`` 6), chosen on the matrix's first sixteen runs as the least that
+    brought all of them within 0.05 A and 0.02 deg.  At the previous defaults three
+    missed, each where a dragged cam's pin meets its slot sharply (the current swings
+    4 -> 23 A within 3 ms, so 13 us of timing is 0.09 A): B3 shorted at 2.2 s 0.094 A,
+    B1 shorted at 1.8 s 0.098 A, B1 on diodes at 1.8 s 0.050 A.  Tightening only the
+    relative tolerance (3e-5: 0.102 A on B1 shorted), only the currents'
+    (``current_factor`` 10: 0.101 A) or only the released cams' (B3 shorted 0.110 A) did
+    not bring them in.  The last five runs of the matrix were added after the choice, to
+    check it.  At these defaults every run is within 0.032 A and 0.008 deg (the largest:
+    B3 shorted 0.032 A; B1 shorted 0.019 A, where the reference itself moves by 0.019
+    and 0.052 A between rtol 1e-7, 1e-9 and 1e-8; paper cams, B3 shorted 0.020 A, whose
+    stick-slip sequence differs from the reference's, 400 events against 386, and stays
+    0.020 A off when tightened), in 1.3-1.5x the previous defaults' steps (``normal``
+    2,086), each 12-s run 0.11-1.1 s of wall time, the reference 1.8-13 s.  Twenty of
+    the twenty-one runs move toward the reference when tightened again (``tightened``,
+    ``run --check-accuracy``).
 
     ``tolerance_scale`` multiplies both methods' relative and absolute tolerances
     (whichever they are: their own or those given here), so that one number tightens the
@@ -303,7 +307,7 @@ class FastPath:
 
         Absolute: the system's (10 nm and 1 um/s at the bearer nodes, 1 uA, 1 urad at the
         cam, ...) times ``atol_scale``, and ``current_factor`` times that on the currents
-        (1.8 mA for ROS34PW2, 0.2 mA for ROS2 by default: a current's error does not
+        (0.06 mA for ROS34PW2, 0.2 mA for ROS2 by default: a current's error does not
         accumulate, and its relative tolerance asks 5 mA of a 5-A current anyway).
         Relative: ``rtol``, except none on the motor and cam angles, whose error must be
         absolute (an angle's size says nothing of its accuracy), and ``rate_factor`` times
