@@ -30,10 +30,13 @@ from switchtwin.errors import InputError, require_finite, require_int_range
 from switchtwin.rail import (
     MAX_ELEMENTS,
     ClampedRail,
+    Heel,
     ModalDamping,
     PointForce,
     RailSection,
     RayleighDamping,
+    SectionSegment,
+    SwitchRail,
 )
 from switchtwin.rail.clamped import NODE_TOLERANCE, STANDARD_GRAVITY
 from switchtwin.tables import Table, read_toml, read_with
@@ -95,22 +98,54 @@ class RailDamping:
 
 @dataclass(frozen=True)
 class RailDesign:
-    """One moving rail: length [m], element count, section (SI), gravity [m/s^2]."""
+    """One moving rail: length [m], element count, section (SI), gravity [m/s^2].
+
+    ``segments``: a switch rail's sections along it (``[[rail.segments]]``), (end [m],
+    section) heel to toe, the last ending at ``length``; none for a prismatic rail of
+    ``section``.  ``heel``: its heel (``[rail.heel]``, default a clamp)."""
 
     length: float
     n_elements: int
     section: RailSection
     damping: RailDamping
     gravity: float = STANDARD_GRAVITY
+    segments: tuple[tuple[float, RailSection], ...] = ()
+    heel: Heel = Heel()
+
+    @property
+    def prismatic(self) -> bool:
+        """One section on a clamped heel: the paper's rail, with its closed forms."""
+        return not self.segments and self.heel.kind == "clamp"
 
     def build(self, shear_deformation: bool = True, rotary_inertia: bool = True,
               n_elements: int | None = None) -> ClampedRail:
-        """The clamped FE rail of this design (optionally another element count).  One
-        object per distinct rail, kept (a :class:`ClampedRail` is not changed after it is
+        """The FE rail of this design (optionally another element count): a
+        :class:`ClampedRail`, or a :class:`SwitchRail` where the design gives segments or
+        a heel.  One object per distinct rail, kept (a rail is not changed after it is
         made, and keeps its assembled matrices and stiffness factorisation)."""
-        section = self.section if shear_deformation else self.section.without_shear()
-        return _clamped_rail(self.length, self.n_elements if n_elements is None else n_elements,
-                             section, rotary_inertia, self.gravity)
+        count = self.n_elements if n_elements is None else n_elements
+        if self.prismatic:
+            section = self.section if shear_deformation else self.section.without_shear()
+            return _clamped_rail(self.length, count, section, rotary_inertia, self.gravity)
+        segments = self.segments or ((self.length, self.section),)
+        if not shear_deformation:
+            segments = tuple((end, s.without_shear()) for end, s in segments)
+        return _switch_rail(self.length, count, segments, self.heel, rotary_inertia,
+                            self.gravity)
+
+
+@functools.lru_cache(maxsize=32)
+def _switch_rail(length: float, n_elements: int, segments: tuple[tuple[float, RailSection], ...],
+                 heel: Heel, rotary_inertia: bool, gravity: float) -> SwitchRail:
+    try:
+        return SwitchRail(length, n_elements, [SectionSegment(end, s) for end, s in segments],
+                          heel, rotary_inertia=rotary_inertia, gravity=gravity)
+    except InputError as error:
+        if error.field.startswith("segments["):      # in the design file's words and units
+            index = error.field[len("segments["):].split("]")[0]
+            raise InputError(f"rail.segments[{index}].end_mm", 1e3 * float(error.value),
+                             error.allowed.replace(" m", " x 1000 mm")) from None
+        raise
 
 
 @functools.lru_cache(maxsize=32)
@@ -411,7 +446,51 @@ def _rail(table: Table) -> RailDesign:
     elements = require_int_range(table.field("elements"), table.take("elements"), 1,
                                  MAX_ELEMENTS)
     damping = _rail_damping(table.table("damping"))
+    section = _section(table, numbers)
+    segments = (_segments(table, numbers, length, elements) if "segments" in table.data
+                else ())
+    heel = _heel(table.table("heel")) if "heel" in table.data else Heel()
     table.finish()
+    design = RailDesign(length, elements, section, damping, gravity, segments, heel)
+    if not design.prismatic:
+        design.build()                 # its segments checked against the mesh here
+    return design
+
+
+def _segments(table: Table, numbers: dict[str, float], length: float, elements: int
+              ) -> tuple[tuple[float, RailSection], ...]:
+    """``[[rail.segments]]``: heel to toe, each ``end_mm`` and any section key of [rail]
+    that changes there (the rest are the rail's)."""
+    entries = table.take("segments")
+    if not isinstance(entries, list) or not entries:
+        raise InputError(table.field("segments"), entries,
+                         "a non-empty list of [[rail.segments]] tables (end_mm and the "
+                         "section keys that change)")
+    segments = []
+    for index, entry in enumerate(entries):
+        segment = Table(entry, f"{table.field('segments')}[{index}]")
+        end = segment.positive("end_mm", "mm") * MM
+        own = {key: segment.number(key) for key, _ in _SECTION_KEYS.values()
+               if key in segment.data}
+        segment.finish()
+        segments.append((end, _section(segment, {**numbers, **own})))
+    return tuple(segments)
+
+
+def _heel(table: Table) -> Heel:
+    """``[rail.heel]``: kind = "clamp", "spring" (rotational_stiffness_kNm_per_rad about
+    the vertical axis) or "pin"."""
+    kind = table.choice("kind", HEEL_KINDS_IN_FILES)
+    stiffness = None
+    if kind == "spring":
+        stiffness = table.positive("rotational_stiffness_kNm_per_rad", "kN m/rad") * 1e3
+    table.finish()
+    return Heel(kind, stiffness)
+
+
+def _section(table: Table, numbers: dict[str, float]) -> RailSection:
+    """The section of ``numbers`` (the file's keys and units), its errors named in
+    ``table``."""
     try:
         section = RailSection(
             area=numbers["area_mm2"] * MM2,
@@ -427,8 +506,10 @@ def _rail(table: Table) -> RailDesign:
         )
     except InputError as error:
         key, allowed = _SECTION_KEYS[error.field.removeprefix("section.")]
-        raise InputError(table.field(key), table.data[key], allowed or error.allowed) from None
-    return RailDesign(length, elements, section, damping, gravity)
+        owner = table if key in table.data else None
+        raise InputError(table.field(key) if owner else key, numbers[key],
+                         allowed or error.allowed) from None
+    return section
 
 
 def _rail_damping(table: Table) -> RailDamping:
@@ -803,7 +884,13 @@ def _controllers(table: Table, drive: DriveParameters
 #: every [[bearers]] entry, ``control.*`` for every named controller).  A key read but not
 #: listed here is read all the same: the list words the unknown-key errors.
 _RAIL_KEYS = (*(key for key, _ in _SECTION_KEYS.values()), "length_mm", "gravity",
-              "elements", "damping")
+              "elements", "damping", "segments", "heel")
+#: Heels a design file may give.  A pinned blade alone is a mechanism, which the rail's
+#: modal basis cannot take (:func:`switchtwin.rail.modal._bending_matrices`), so a design's
+#: rail is clamped or on a spring until the supports are part of that basis.
+HEEL_KINDS_IN_FILES = ("clamp", "spring")
+_SEGMENT_KEYS = ("end_mm", *(key for key, _ in _SECTION_KEYS.values()))
+_HEEL_KEYS = ("kind", "rotational_stiffness_kNm_per_rad")
 #: The [rail.damping] keys of each model.
 RAIL_DAMPING_KEYS = {"rayleigh": ("model", "ratio_first_lateral", "ratio_first_vertical"),
                      "modal": ("model", "ratio", "ratios")}
@@ -813,7 +900,11 @@ DESIGN_KEYS: dict[str, tuple[str, ...]] = {
          "control"),
     "rail": _RAIL_KEYS,
     "rail.damping": ("model", "ratio", "ratios", "ratio_first_lateral", "ratio_first_vertical"),
+    "rail.segments[]": _SEGMENT_KEYS,
+    "rail.heel": _HEEL_KEYS,
     "rails[]": ("name", *_RAIL_KEYS),
+    "rails[].segments[]": _SEGMENT_KEYS,
+    "rails[].heel": _HEEL_KEYS,
     "rails[].damping": ("model", "ratio", "ratios", "ratio_first_lateral",
                         "ratio_first_vertical"),
     "bearers[]": ("name", "rails", "position_mm", "cam_radius_mm", "required_clearance_mm",

@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from switchtwin.design import Design
+from switchtwin.errors import InputError
 from switchtwin.rail import ClampedRail, PointForce
 from switchtwin.rail import closed_form as cf
 from switchtwin.reference import paper_tables
@@ -319,7 +320,15 @@ def _convergence_rows(design: Design) -> tuple[list[ConvergenceRow], float]:
 
 
 def validate_rail(design: Design) -> ValidationReport:
-    """Run the FE-Rail validation of the paper's section 2.2 on ``design``."""
+    """Run the FE-Rail validation of the paper's section 2.2 on ``design``: its closed
+    forms are of a prismatic rail on a clamped heel, so a design whose rail has segments
+    or another heel is refused (``tests/test_switch_rail.py`` holds that rail to the
+    piecewise cantilever's integrals instead)."""
+    if not design.rail.prismatic:
+        raise InputError("rail", "segments or a heel",
+                         "a prismatic rail on a clamped heel for validate: the paper's "
+                         "closed forms are of one (a switch rail's statics are checked "
+                         "against the piecewise cantilever in tests/test_switch_rail.py)")
     rail = design.rail.build()
     closed = _ClosedForms(rail)
     forces = _force_rows(design, rail, closed)

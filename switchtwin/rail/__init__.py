@@ -1,4 +1,5 @@
-"""FE-Rail: 3D Timoshenko beam elements, a clamped rail and its closed forms."""
+"""FE-Rail: 3D Timoshenko beam elements, a clamped rail and its closed forms, and the
+switch rail (blade) whose section changes along it, on its heel."""
 
 from switchtwin.rail.clamped import (
     MAX_ELEMENTS,
@@ -11,10 +12,13 @@ from switchtwin.rail.clamped import (
 )
 from switchtwin.rail.damping import ModalDamping
 from switchtwin.rail.section import RailSection
+from switchtwin.rail.switch_rail import HEEL_KINDS, Heel, SectionSegment, SwitchRail
 
 __all__ = [
+    "HEEL_KINDS",
     "MAX_ELEMENTS",
     "ClampedRail",
+    "Heel",
     "ModalDamping",
     "PointForce",
     "RailDeflection",
@@ -22,4 +26,6 @@ __all__ = [
     "RailSection",
     "RailTransient",
     "RayleighDamping",
+    "SectionSegment",
+    "SwitchRail",
 ]

@@ -254,8 +254,29 @@ class ClampedRail:
 
     @property
     def n_dofs(self) -> int:
-        """6 N free DOFs (clamp removed)."""
-        return DOFS_PER_NODE * self.n_elements
+        """6 N free DOFs (clamp removed), plus any the heel leaves free
+        (:attr:`heel_dofs`)."""
+        return DOFS_PER_NODE * self.n_elements + len(self.heel_dofs)
+
+    #: Whether the rail alone can move without strain (a pinned heel): its stiffness is
+    #: then singular, and a model that inverts it (the Ritz rail) refuses it.
+    is_mechanism: bool = False
+
+    #: Offsets (0..5: u, v, w, alpha, beta, gamma) of the DOFs of node 0 that stay free,
+    #: after the 6 N of nodes 1..N in the free DOF vector: none for a clamp.
+    heel_dofs: tuple[int, ...] = ()
+
+    @cached_property
+    def kept_dofs(self) -> NDArray:
+        """Where each free DOF sits in the full vector of 6 (N + 1) DOFs: nodes 1..N in
+        order, then the heel's free DOFs (so a free DOF's index is the same for any heel)."""
+        return np.concatenate([np.arange(DOFS_PER_NODE, DOFS_PER_NODE * (self.n_elements + 1)),
+                               np.asarray(self.heel_dofs, dtype=int)])
+
+    @cached_property
+    def element_sections(self) -> tuple[RailSection, ...]:
+        """The section of each element, heel to tip: the one section of a prismatic rail."""
+        return (self.section,) * self.n_elements
 
     @cached_property
     def positions(self) -> NDArray:
@@ -278,9 +299,9 @@ class ClampedRail:
         return DOFS_PER_NODE * (node - 1) + DOF_NAMES.index(name)
 
     # -- matrices ----------------------------------------------------------------
-    @cached_property
-    def _element_matrices(self) -> tuple[NDArray, NDArray]:
-        s, l = self.section, self.element_length
+    def _section_matrices(self, s: RailSection) -> tuple[NDArray, NDArray]:
+        """(stiffness, mass) of one element of section ``s`` (12 x 12 each)."""
+        l = self.element_length
         stiffness = element_stiffness(l, s.youngs_modulus, s.shear_modulus, s.area,
                                       s.inertia_vertical, s.inertia_lateral,
                                       s.torsion_constant, s.shear_area_lateral,
@@ -293,8 +314,16 @@ class ClampedRail:
                             s.polar_inertia, phi_y, phi_z, rotary_inertia=self.rotary_inertia)
         return stiffness, mass
 
-    def _assemble(self, element_matrix: NDArray) -> sp.csc_matrix:
-        """Sum equal element matrices over the rail and drop the clamp's DOFs."""
+    @cached_property
+    def _element_matrices(self) -> tuple[NDArray, NDArray]:
+        """(N, 12, 12) stiffness and mass matrices of the elements, heel to tip."""
+        distinct = {id(s): self._section_matrices(s) for s in self.element_sections}
+        pairs = [distinct[id(s)] for s in self.element_sections]
+        return np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
+
+    def _assemble(self, element_matrices: NDArray) -> sp.csc_matrix:
+        """Sum the element matrices (N, 12, 12) over the rail and keep the free DOFs
+        (:attr:`kept_dofs`)."""
         n_full = DOFS_PER_NODE * (self.n_elements + 1)
         local = np.arange(12)
         rows, cols, values = [], [], []
@@ -302,20 +331,26 @@ class ClampedRail:
             dofs = DOFS_PER_NODE * element + local
             rows.append(np.repeat(dofs, 12))
             cols.append(np.tile(dofs, 12))
-            values.append(element_matrix.ravel())
+            values.append(element_matrices[element].ravel())
         full = sp.coo_matrix((np.concatenate(values), (np.concatenate(rows),
                                                        np.concatenate(cols))),
                              shape=(n_full, n_full)).tocsc()
-        return full[DOFS_PER_NODE:, DOFS_PER_NODE:].tocsc()
+        kept = self.kept_dofs
+        return full[kept][:, kept].tocsc()
+
+    def heel_stiffness(self) -> sp.csc_matrix:
+        """Stiffness the heel adds on the free DOFs (none for a clamp)."""
+        return sp.csc_matrix((self.n_dofs, self.n_dofs))
 
     @cached_property
     def stiffness_matrix(self) -> sp.csc_matrix:
-        """Global stiffness K (6N x 6N, sparse) [N/m, N, N m]."""
-        return self._assemble(self._element_matrices[0])
+        """Global stiffness K (n_dofs square, sparse) [N/m, N, N m]: the elements' and
+        the heel's."""
+        return (self._assemble(self._element_matrices[0]) + self.heel_stiffness()).tocsc()
 
     @cached_property
     def mass_matrix(self) -> sp.csc_matrix:
-        """Global consistent mass M (6N x 6N, sparse) [kg, kg m, kg m^2]."""
+        """Global consistent mass M (n_dofs square, sparse) [kg, kg m, kg m^2]."""
         return self._assemble(self._element_matrices[1])
 
     def damping_matrix(self, damping: RayleighDamping | ModalDamping) -> sp.csc_matrix:
@@ -341,13 +376,14 @@ class ClampedRail:
 
     # -- loads -------------------------------------------------------------------
     def self_weight_vector(self) -> NDArray:
-        """Consistent nodal loads of self-weight, q = -m g in z [N, N m]."""
-        q = -self.section.mass_per_length * self.gravity
-        element_load = uniform_load_vector(self.element_length, 0.0, q)
+        """Consistent nodal loads of self-weight, q = -m g in z (each element's own m)
+        [N, N m]."""
         full = np.zeros(DOFS_PER_NODE * (self.n_elements + 1))
-        for element in range(self.n_elements):
+        for element, section in enumerate(self.element_sections):
+            element_load = uniform_load_vector(self.element_length, 0.0,
+                                               -section.mass_per_length * self.gravity)
             full[DOFS_PER_NODE * element:DOFS_PER_NODE * element + 12] += element_load
-        return full[DOFS_PER_NODE:]
+        return full[self.kept_dofs]
 
     def load_vector(self, forces: Iterable[PointForce] = (),
                     self_weight: bool = False) -> NDArray:
@@ -366,11 +402,17 @@ class ClampedRail:
     def _stiffness_factor(self) -> spla.SuperLU:
         return spla.splu(self.stiffness_matrix)
 
+    def to_full(self, free_dofs: NDArray) -> NDArray:
+        """Free-DOF vectors (..., n_dofs) as nodal arrays (..., N + 1, 6), the heel's
+        held DOFs zero."""
+        free_dofs = np.asarray(free_dofs, dtype=float)
+        full = np.zeros(free_dofs.shape[:-1] + (DOFS_PER_NODE * (self.n_elements + 1),))
+        full[..., self.kept_dofs] = free_dofs
+        return full.reshape(free_dofs.shape[:-1] + (self.n_elements + 1, DOFS_PER_NODE))
+
     def deflection_from_vector(self, free_dofs: NDArray) -> RailDeflection:
-        """Wrap a free-DOF vector (6N,) as a :class:`RailDeflection` with the clamp."""
-        full = np.zeros((self.n_elements + 1, DOFS_PER_NODE))
-        full[1:] = np.asarray(free_dofs, dtype=float).reshape(self.n_elements, DOFS_PER_NODE)
-        return RailDeflection(self.positions, full)
+        """Wrap a free-DOF vector (n_dofs,) as a :class:`RailDeflection` with the heel."""
+        return RailDeflection(self.positions, self.to_full(free_dofs))
 
     def static(self, forces: Iterable[PointForce] = (),
                self_weight: bool = False) -> RailDeflection:
@@ -403,11 +445,10 @@ class ClampedRail:
     def _mode_kind(self, vector: NDArray) -> str:
         """Name of the DOF group holding most of the mode's kinetic energy."""
         mass = self.mass_matrix
+        offsets = self.kept_dofs % DOFS_PER_NODE
         energies = {}
         for kind, local in MODE_GROUPS.items():
-            part = np.zeros_like(vector)
-            for offset in local:
-                part[offset::DOFS_PER_NODE] = vector[offset::DOFS_PER_NODE]
+            part = np.where(np.isin(offsets, local), vector, 0.0)
             energies[kind] = float(part @ (mass @ part))
         return max(energies, key=energies.__getitem__)
 
@@ -435,13 +476,10 @@ class ClampedRail:
                 return constant_load + load_history(t)
         damping_matrix = (self.damping_matrix(damping) if damping is not None
                           else sp.csc_matrix((self.n_dofs, self.n_dofs)))
-        u0 = np.zeros(self.n_dofs) if initial is None else initial.displacement[1:].ravel()
+        u0 = (np.zeros(self.n_dofs) if initial is None
+              else initial.displacement.ravel()[self.kept_dofs])
         history = newmark_linear(self.mass_matrix, damping_matrix, self.stiffness_matrix,
                                  load, u0, np.zeros(self.n_dofs), time_step, n_steps,
                                  record_every=record_every)
-        shape = (history.time.size, self.n_elements, DOFS_PER_NODE)
-        displacement = np.zeros((history.time.size, self.n_elements + 1, DOFS_PER_NODE))
-        velocity = np.zeros_like(displacement)
-        displacement[:, 1:] = history.displacement.reshape(shape)
-        velocity[:, 1:] = history.velocity.reshape(shape)
-        return RailTransient(self.positions, history.time, displacement, velocity)
+        return RailTransient(self.positions, history.time, self.to_full(history.displacement),
+                             self.to_full(history.velocity))

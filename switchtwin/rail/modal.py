@@ -135,9 +135,9 @@ class ModalRail:
         omega = np.sqrt(eigenvalues)
         full_vectors = np.zeros((rail.n_dofs, vectors.shape[1]))
         full_vectors[dofs] = vectors
-        per_node = full_vectors.reshape(rail.n_elements, DOFS_PER_NODE, -1)
-        node_lateral = np.vstack([np.zeros((1, omega.size)), per_node[:, LATERAL, :]])
-        node_vertical = np.vstack([np.zeros((1, omega.size)), per_node[:, VERTICAL, :]])
+        per_node = rail.to_full(full_vectors.T)            # (modes, N + 1, 6), the heel's too
+        node_lateral = np.ascontiguousarray(per_node[:, :, LATERAL].T)
+        node_vertical = np.ascontiguousarray(per_node[:, :, VERTICAL].T)
         gravity = full_vectors.T @ rail.self_weight_vector()
         return cls(omega=omega, damping_ratio=np.asarray(damping.ratio_at(omega), dtype=float),
                    port_nodes=nodes, lateral_shapes=node_lateral[nodes],
@@ -148,8 +148,11 @@ class ModalRail:
 
 def _bending_matrices(rail: ClampedRail) -> tuple[NDArray, NDArray, NDArray]:
     """Dense K and M restricted to the bending DOFs, and the DOF indices kept."""
-    dofs = np.array(sorted(DOFS_PER_NODE * node + offset for node in range(rail.n_elements)
-                           for offset in BENDING_OFFSETS))
+    if rail.is_mechanism:
+        raise InputError("heel.kind", "pin", "clamp or spring for a modal rail: a pinned "
+                         "blade alone turns freely about its heel (its stiffness is "
+                         "singular), so it has no static shapes")
+    dofs = np.flatnonzero(np.isin(rail.kept_dofs % DOFS_PER_NODE, BENDING_OFFSETS))
     stiffness = rail.stiffness_matrix[dofs][:, dofs].toarray()
     mass = rail.mass_matrix[dofs][:, dofs].toarray()
     return stiffness, mass, dofs
