@@ -5,11 +5,13 @@ The assembly knows no physics.  From a :class:`~switchtwin.design.Design` it mak
 - one **body** per rail (its clamped FE rail reduced to a modal or Ritz basis with
   shapes at the rail's ports);
 - the **ports**: the nodes where something attaches (every bearer the rail is on, then
-  every sleeper support under it), each with its two directions y and z;
+  every sleeper support under it, then every stretcher bar on it), each with its two
+  directions y and z;
 - the **drive units** (a drive per cam, with its cascade when compiled);
 - the **connectors** on ports: each cam's pin contact (its law from the design),
   a deck under each bearer node, a hopper link between the rails at each bearer, a
-  sleeper support (:mod:`switchtwin.parts.support`) under each support's rail nodes;
+  sleeper support (:mod:`switchtwin.parts.support`) under each support's rail nodes,
+  a stretcher bar (:mod:`switchtwin.parts.stretcher_bar`) between its two rails' nodes;
 
 and the index arrays that say which ports and drives each connector touches,
 from which :mod:`switchtwin.equations` computes the switch and the fast path's
@@ -163,6 +165,12 @@ class Assembly:
                 self.connectors.append(Connector(
                     "support", f"{site.name} {rail}", (port_of[(rail, site.name)],), -1,
                     _row(site.law.parameters())))
+        for bar in design.stretcher_bars:
+            first, second = bar.rails
+            self.connectors.append(Connector(
+                "stretcher-bar", f"{bar.name} {first}-{second}",
+                (port_of[(first, bar.name)], port_of[(second, bar.name)]), -1,
+                _row(bar.law.parameters())))
         self.rail_index = rail_index
         self.port_of = port_of
         self.cascade_gains = cascade_gains
@@ -179,7 +187,8 @@ class Assembly:
         and basis (``built``: what this assembly made already)."""
         design = self.design
         sites = ([b for b in design.bearers if spec.name in b.rails]
-                 + [s for s in design.supports if spec.name in s.rails])
+                 + [s for s in design.supports if spec.name in s.rails]
+                 + [s for s in design.stretcher_bars if spec.name in s.rails])
         key = (spec.rail, tuple(site.position for site in sites), self.rail_basis,
                design.model.low_modes)
         if key not in built:
@@ -277,7 +286,8 @@ class Assembly:
                      if other.kind == con.kind and other.drive == drive
                      and other.parameters == con.parameters
                      and (other.ports == ports
-                          or (con.kind == "hopper" and other.ports == ports[::-1]))]
+                          or (con.kind in ("hopper", "stretcher-bar")
+                              and other.ports == ports[::-1]))]
             if len(match) != 1:
                 return None
             connector_map[c] = match[0]

@@ -23,6 +23,7 @@ from switchtwin.parts.hopper import HopperLink
 from switchtwin.parts.hopper_walls import HopperWalls
 from switchtwin.parts.paper_contact import PaperLaw
 from switchtwin.parts.pin_in_slot import PinInSlot
+from switchtwin.parts.stretcher_bar import StretcherBarLaw
 from switchtwin.parts.support import SupportLaw
 from switchtwin.control.cascade import CascadeGains
 from switchtwin.control.sampling import SPEED_SENSORS, Sampling
@@ -198,6 +199,22 @@ MAX_SUPPORTS = 256
 
 
 @dataclass(frozen=True)
+class StretcherBarSite:
+    """A stretcher bar between two rails: name (e.g. "SB1"), position x [m] from the
+    heel (a node of both rails, where no bearer or support is), the two rails (first,
+    second) and its law (:class:`switchtwin.parts.stretcher_bar.StretcherBarLaw`)."""
+
+    name: str
+    position: float
+    rails: tuple[str, str]
+    law: StretcherBarLaw
+
+
+#: Most stretcher bars a design may have.
+MAX_STRETCHER_BARS = 16
+
+
+@dataclass(frozen=True)
 class DriveSpec:
     """One drive (motor, gearhead, cam): its name (e.g. "B1M1"), the bearer it sits on,
     the rail its cam acts on, its parameters that differ from the design's shared
@@ -286,6 +303,7 @@ class Design:
     lateral_shape: tuple[tuple[str, str, float], ...] = ()
     lateral_flexibility: tuple[tuple[str, float], ...] = ()
     supports: tuple[SupportSite, ...] = ()
+    stretcher_bars: tuple[StretcherBarSite, ...] = ()
 
     def __post_init__(self) -> None:
         if not self.rails:
@@ -896,7 +914,8 @@ RAIL_DAMPING_KEYS = {"rayleigh": ("model", "ratio_first_lateral", "ratio_first_v
                      "modal": ("model", "ratio", "ratios")}
 DESIGN_KEYS: dict[str, tuple[str, ...]] = {
     "": ("name", "rail", "rails", "bearers", "cam", "drive", "supply", "drives", "end_stops",
-         "protection", "contact", "deck", "hopper", "support", "supports", "model",
+         "protection", "contact", "deck", "hopper", "support", "supports",
+         "stretcher_bars", "model",
          "control"),
     "rail": _RAIL_KEYS,
     "rail.damping": ("model", "ratio", "ratios", "ratio_first_lateral", "ratio_first_vertical"),
@@ -930,6 +949,8 @@ DESIGN_KEYS: dict[str, tuple[str, ...]] = {
                 "friction_coefficient", "tangential_stiffness_N_per_mm",
                 "tangential_damping_N_s_per_mm"),
     "supports[]": ("name", "position_mm", "rails", "friction_coefficient"),
+    "stretcher_bars[]": ("name", "position_mm", "rails", "stiffness_kN_per_mm",
+                         "damping_N_s_per_mm", "play_mm", "smoothing_mm"),
     "model": ("rail_basis", "low_modes"),
     "control": ("use", "sampling_rate_Hz", *SAMPLING_KEYS),
     "control.*": ("command_duration_s", "speed_feedforward", "sampling_rate_Hz", *SAMPLING_KEYS,
@@ -972,6 +993,8 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
            if "support" in top.data or "supports" in top.data else None)
     supports = _supports(top.take("supports") if "supports" in top.data else None, law,
                          rails, bearers)
+    bars = _stretcher_bars(top.take("stretcher_bars") if "stretcher_bars" in top.data
+                           else None, rails, bearers, supports)
     model_table = top.table("model")
     basis = model_table.choice("rail_basis", RAIL_BASES)
     low_modes = require_int_range(model_table.field("low_modes"), model_table.take("low_modes"),
@@ -988,7 +1011,7 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
     shape, flexibility = lateral_statics(rails, bearers) if cam_fit == "lateral" else ((), ())
     return Design(name, rail, bearers, cam_clearance, drive, brake, contact, deck, hopper,
                   ModelOptions(basis, low_modes), controllers, default_controller, source,
-                  rails, drives, motor_constants, cam_fit, shape, flexibility, supports)
+                  rails, drives, motor_constants, cam_fit, shape, flexibility, supports, bars)
 
 
 def _support_law(table: Table) -> SupportLaw:
@@ -1061,6 +1084,59 @@ def _supports(entries: Any, law: SupportLaw | None, rails: tuple[RailSpec, ...],
         table.finish()
         sites.append(SupportSite(name, exact, tuple(on), own))
     return tuple(sites)
+
+
+def _stretcher_bars(entries: Any, rails: tuple[RailSpec, ...], bearers: tuple[Bearer, ...],
+                    supports: tuple[SupportSite, ...]) -> tuple[StretcherBarSite, ...]:
+    """The [[stretcher_bars]] list: each ``position_mm`` (a node of both its rails where
+    no bearer or support is), ``stiffness_kN_per_mm`` (axial), ``damping_N_s_per_mm``,
+    ``play_mm`` (total free travel, 0 for a tight bar), ``smoothing_mm`` (its onsets),
+    optionally ``name`` (default SB1, SB2, ...) and ``rails`` (two rail names, default
+    the design's first two)."""
+    if entries is None:
+        return ()
+    if not isinstance(entries, list) or not 1 <= len(entries) <= MAX_STRETCHER_BARS:
+        raise InputError("stretcher_bars", entries,
+                         f"a list of 1 to {MAX_STRETCHER_BARS} [[stretcher_bars]] tables")
+    names = [spec.name for spec in rails]
+    if len(names) < 2:
+        raise InputError("stretcher_bars", entries, "a design with two rails to tie")
+    probes = {spec.name: spec.rail.build() for spec in rails}
+    taken_names = {b.name for b in bearers} | {s.name for s in supports}
+    bars: list[StretcherBarSite] = []
+    for index, entry in enumerate(entries):
+        table = Table(entry, f"stretcher_bars[{index}]")
+        name = (_name(table, "name", taken_names | {b.name for b in bars},
+                      "stretcher bar, support or bearer")
+                if "name" in table.data else f"SB{index + 1}")
+        pair = tuple(names[:2])
+        if "rails" in table.data:
+            pair = table.take("rails")
+            if (not isinstance(pair, list) or len(pair) != 2 or pair[0] == pair[1]
+                    or any(rail not in names for rail in pair)):
+                raise InputError(table.field("rails"), pair,
+                                 f"two distinct rail names from {names}")
+            pair = tuple(pair)
+        position_field = table.field("position_mm")
+        position = table.number("position_mm") * MM
+        for rail in pair:
+            probe = probes[rail]
+            node = probe.node_at(position, field=position_field)
+            taken = [site.name for site in (*bearers, *supports, *bars)
+                     if rail in site.rails and probe.node_at(site.position) == node]
+            if taken:
+                raise InputError(position_field, table.data["position_mm"],
+                                 f"a node of rail {rail} that no bearer, support or "
+                                 f"stretcher bar is on ({taken[0]} is)")
+        law = StretcherBarLaw(
+            stiffness=table.positive("stiffness_kN_per_mm", "kN/mm") * 1e3 * N_PER_MM,
+            damping=table.nonnegative("damping_N_s_per_mm", "N s/mm") * N_PER_MM,
+            play=table.nonnegative("play_mm", "mm") * MM,
+            smoothing=table.positive("smoothing_mm", "mm") * MM)
+        table.finish()
+        exact = float(probes[pair[0]].positions[probes[pair[0]].node_at(position)])
+        bars.append(StretcherBarSite(name, exact, pair, law))
+    return tuple(bars)
 
 
 def _rail_field(data: dict[str, Any]) -> Any:

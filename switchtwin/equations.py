@@ -39,7 +39,15 @@ from numba.extending import intrinsic
 
 from switchtwin.control.cascade import cascade
 from switchtwin.control.command import sigmoid_command
-from switchtwin.parts import cam, deck, hopper, hopper_walls, paper_contact, pin_in_slot
+from switchtwin.parts import (
+    cam,
+    deck,
+    hopper,
+    hopper_walls,
+    paper_contact,
+    pin_in_slot,
+    stretcher_bar,
+)
 from switchtwin.parts import protection, support, thermal
 from switchtwin.parts import drive as drive_part
 from switchtwin.parts.drive import (
@@ -75,9 +83,10 @@ from switchtwin.parts.drive import (
 )
 
 #: Connector kinds and the parameters each row of ``con_par`` holds.
-PIN_IN_SLOT, PAPER_PIN, DECK, HOPPER, HOPPER_WALLS, SUPPORT = range(6)
+PIN_IN_SLOT, PAPER_PIN, DECK, HOPPER, HOPPER_WALLS, SUPPORT, STRETCHER_BAR = range(7)
 CONNECTOR_KINDS = {"pin-in-slot": PIN_IN_SLOT, "paper": PAPER_PIN, "deck": DECK,
-                   "hopper": HOPPER, "hopper-walls": HOPPER_WALLS, "support": SUPPORT}
+                   "hopper": HOPPER, "hopper-walls": HOPPER_WALLS, "support": SUPPORT,
+                   "stretcher-bar": STRETCHER_BAR}
 #: A pin connector's row: cam profile (lateral radius, vertical radius, clearance [m]),
 #: then its law's parameters.
 CAM_AY, CAM_AZ, CAM_CLEARANCE, LAW_ = range(4)
@@ -353,8 +362,17 @@ def evaluate_connector(c, x, con_kind, con_port, con_drive, con_par, unit_state,
                 jac[c, 0, j] = law[2 + j]
                 jac[c, 1, j] = law[6 + j]
         return law[0], law[1], 0.0, 0.0, 0.0
-    # HOPPER between two ports.
     p1 = con_port[c, 1]
+    if kind == STRETCHER_BAR:           # between two ports, along y only
+        f, k, damping = stretcher_bar.force(
+            con_par[c, stretcher_bar.K_], con_par[c, stretcher_bar.C_],
+            con_par[c, stretcher_bar.PLAY_], con_par[c, stretcher_bar.EPS_],
+            port_u[2 * p1] - y, port_v[2 * p1] - vy)
+        if want_jac:
+            jac[c, 0, 0], jac[c, 0, 4], jac[c, 0, 2], jac[c, 0, 6] = -k, k, -damping, damping
+            jac[c, 2, 0], jac[c, 2, 4], jac[c, 2, 2], jac[c, 2, 6] = k, -k, damping, -damping
+        return f, 0.0, -f, 0.0, 0.0
+    # HOPPER between two ports.
     fy, ky, cy = hopper.force(con_par[c, 0], con_par[c, 1], port_u[2 * p1] - port_u[2 * p0],
                               port_v[2 * p1] - port_v[2 * p0])
     fz, kz, cz = hopper.force(con_par[c, 0], con_par[c, 1],
@@ -664,6 +682,11 @@ def transitions(x, sw, mode, port_u, port_v, out):
         y, z = port_u[2 * p0], port_u[2 * p0 + 1]
         if kind == DECK or kind == SUPPORT:
             out[row] = -z
+        elif kind == STRETCHER_BAR:                     # past its play, either way
+            tension, compression = stretcher_bar.depths(
+                con_par[c, stretcher_bar.PLAY_], con_par[c, stretcher_bar.EPS_],
+                port_u[2 * con_port[c, 1]] - y)
+            out[row] = max(tension, compression)
         elif kind == PIN_IN_SLOT or kind == PAPER_PIN or kind == HOPPER_WALLS:
             d = con_drive[c]
             py, pz = cam.crank(x[unit_state[d, U_TC]], con_par[c, CAM_AY], con_par[c, CAM_AZ],

@@ -11,6 +11,8 @@ unit and meaning in attributes and are indexed by labelled dimensions:
   stretch and force (NaN without a hopper);
 - ``support`` ("S1", ...) and ``rail``, for a design with sleeper supports: the rail's
   displacement at each support, the support's forces and its friction state;
+- ``stretcher_bar`` ("SB1", ...), for a design with stretcher bars: each bar's tension
+  and stretch;
 - ``profile_time`` and ``x``: rail deflection profiles at chosen times.
 
 A run's energy ledger (:mod:`switchtwin.energy`: supply, losses, changes of stored
@@ -66,6 +68,13 @@ SUPPORT_SIGNALS = (
     ("support_friction", "1", "friction state: 0 stuck, 1 slipping, 2 free (no friction)"),
 )
 #: (variable, unit, description) of each per-bearer signal.
+#: (variable, unit, description) of each per-stretcher-bar signal.
+STRETCHER_BAR_SIGNALS = (
+    ("stretcher_bar_force", "N", "tension of the stretcher bar (its pull on its first rail's "
+     "node toward the second; < 0: compression)"),
+    ("stretcher_bar_stretch", "m", "lateral stretch: y of the bar's second rail's node minus "
+     "its first's"),
+)
 HOPPER_SIGNALS = (
     ("hopper_stretch_lateral", "m", "y of rail B's node minus rail A's at the bearer"),
     ("hopper_stretch_vertical", "m", "z of rail B's node minus rail A's at the bearer"),
@@ -181,11 +190,22 @@ class Result:
         except KeyError:
             return []
 
+    @property
+    def stretcher_bars(self) -> list[str]:
+        """The stretcher bars' names (none for a design without)."""
+        try:
+            return self._label_list("stretcher_bar")
+        except KeyError:
+            return []
+
     def signal(self, name: str, drive: str | None = None, bearer: str | None = None,
-               rail: str | None = None, support: str | None = None) -> NDArray:
-        """One signal as a NumPy array, picked by drive, bearer, rail and support."""
+               rail: str | None = None, support: str | None = None,
+               stretcher_bar: str | None = None) -> NDArray:
+        """One signal as a NumPy array, picked by drive, bearer, rail, support and
+        stretcher bar."""
         selection: dict[str, int] = {}
-        picked = (("drive", drive), ("bearer", bearer), ("rail", rail), ("support", support))
+        picked = (("drive", drive), ("bearer", bearer), ("rail", rail), ("support", support),
+                  ("stretcher_bar", stretcher_bar))
         for dimension, label in picked:
             if label is not None:
                 labels = self._label_list(dimension)
@@ -329,9 +349,12 @@ def build_dataset(time: NDArray, drives: list[str], bearers: list[str],
                   per_drive: dict[str, NDArray], per_node: dict[str, NDArray],
                   per_bearer: dict[str, NDArray], attributes: dict[str, Any],
                   rails: list[str] | None = None, supports: list[str] | None = None,
-                  per_support: dict[str, NDArray] | None = None) -> xr.Dataset:
+                  per_support: dict[str, NDArray] | None = None,
+                  stretcher_bars: list[str] | None = None,
+                  per_bar: dict[str, NDArray] | None = None) -> xr.Dataset:
     """Assemble the labelled dataset from arrays shaped (time, drive), (time, rail,
-    bearer), (time, bearer) and, with sleeper supports, (time, rail, support)."""
+    bearer), (time, bearer), with sleeper supports (time, rail, support) and with
+    stretcher bars (time, stretcher_bar)."""
     variables = {}
     for name, unit, description in DRIVE_SIGNALS:
         variables[name] = xr.Variable(("time", "drive"), per_drive[name],
@@ -349,4 +372,9 @@ def build_dataset(time: NDArray, drives: list[str], bearers: list[str],
             variables[name] = xr.Variable(("time", "rail", "support"), per_support[name],
                                           {"units": unit, "long_name": description})
         coords["support"] = supports
+    if stretcher_bars:
+        for name, unit, description in STRETCHER_BAR_SIGNALS:
+            variables[name] = xr.Variable(("time", "stretcher_bar"), per_bar[name],
+                                          {"units": unit, "long_name": description})
+        coords["stretcher_bar"] = stretcher_bars
     return xr.Dataset(variables, coords=coords, attrs=attributes)

@@ -141,7 +141,7 @@ DEFERRED = ("voltage", "gearhead_torque", "load_torque", "friction_torque",
             "pin_force_lateral", "pin_force_vertical", "deck_force",
             "hopper_force_lateral", "hopper_force_vertical", "support_lateral",
             "support_vertical", "support_force_lateral", "support_force_vertical",
-            "support_friction")
+            "support_friction", "stretcher_bar_force", "stretcher_bar_stretch")
 
 
 def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[float] = (),
@@ -260,6 +260,9 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
         if system.support_names:
             arrays.update({name: (("time", "rail", "support"), values)
                            for name, values in outputs["supports"].items()})
+        if system.stretcher_bar_names:
+            arrays.update({name: (("time", "stretcher_bar"), values)
+                           for name, values in outputs["stretcher_bars"].items()})
         if rows is None:
             held["arrays"] = arrays
         return arrays
@@ -281,18 +284,19 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
     }
     drives, bearers = list(system.drive_names), list(system.bearer_names)
     rails, supports = list(system.rail_names), list(system.support_names)
+    bars = list(system.stretcher_bar_names)
 
     def build(attrs: dict) -> xr.Dataset:
         arrays = {**{name: (dims, values() if callable(values) else values)
                      for name, (dims, values) in eager.items()}, **deferred()}
         groups: dict[tuple[str, ...], dict[str, NDArray]] = {
             ("time", "drive"): {}, ("time", "rail", "bearer"): {}, ("time", "bearer"): {},
-            ("time", "rail", "support"): {}}
+            ("time", "rail", "support"): {}, ("time", "stretcher_bar"): {}}
         for name, (dims, values) in arrays.items():
             groups[dims][name] = values
-        per_drive, per_node, per_bearer, per_support = groups.values()
+        per_drive, per_node, per_bearer, per_support, per_bar = groups.values()
         dataset = build_dataset(trajectory.time, drives, bearers, per_drive, per_node,
-                                per_bearer, attrs, rails, supports, per_support)
+                                per_bearer, attrs, rails, supports, per_support, bars, per_bar)
         if profile_times:
             dataset = dataset.merge(_profiles(system, trajectory, profile_times))
         return dataset
@@ -300,6 +304,8 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
     labels = {"drive": drives, "bearer": bearers, "rail": rails}
     if supports:
         labels["support"] = supports
+    if bars:
+        labels["stretcher_bar"] = bars
     result = Result.from_arrays(trajectory.time, labels, eager, attributes, build,
                                 deferred=(DEFERRED, deferred))
     energy: dict[str, Callable] = {}

@@ -263,6 +263,7 @@ class SwitchSystem:
         self.rail_names = tuple(body.name for body in assembly.bodies)
         self.bearer_names = tuple(b.name for b in design.bearers)
         self.support_names = tuple(site.name for site in design.supports)
+        self.stretcher_bar_names = tuple(bar.name for bar in design.stretcher_bars)
         self.layout = StateLayout(tuple(assembly.rail_q), tuple(assembly.rail_v),
                                   assembly.unit_state, assembly.controller,
                                   assembly.n_states, tuple(assembly.state_names()))
@@ -512,7 +513,8 @@ class SwitchSystem:
                 modes: list[DriveMode], inputs: list[NDArray] | None = None) -> dict:
         """Everything a run's samples show, compiled: {"interaction": Interaction,
         "voltage", "friction_torque", "gearhead_torque", "load_torque": (n, n_drives),
-        "supports": the sleeper supports' signals (n, rails, supports) by name}.
+        "supports": the sleeper supports' signals (n, rails, supports) by name,
+        "stretcher_bars": the stretcher bars' (n, bars) by name}.
         ``segment`` gives each sample's index into ``modes`` (and ``inputs``)."""
         sw = self.packed
         n, n_units = states.shape[0], self.layout.n_drives
@@ -585,8 +587,17 @@ class SwitchSystem:
                 len(modes), chosen.size)
             supports["support_friction"][:, valid] = states_by_segment[
                 np.asarray(segment, dtype=np.int64)]
+        # Stretcher bars (n, bars): the tension (the bar's force on its first rail's node,
+        # toward the second) and the stretch (the second node's y minus the first's).
+        bars = [c for c, con in enumerate(self.assembly.connectors)
+                if con.kind == "stretcher-bar"]
+        stretcher_bars = {
+            "stretcher_bar_force": con_out[:, bars, 0],
+            "stretcher_bar_stretch": (port_u[:, [2 * sw.con_port[c, 1] for c in bars]]
+                                      - port_u[:, [2 * sw.con_port[c, 0] for c in bars]])}
         return {"interaction": interaction, "voltage": voltage, "friction_torque": friction,
-                "gearhead_torque": gearhead, "load_torque": torque, "supports": supports}
+                "gearhead_torque": gearhead, "load_torque": torque, "supports": supports,
+                "stretcher_bars": stretcher_bars}
 
     def node_motion(self, states: NDArray) -> tuple[NDArray, NDArray]:
         """Lateral and vertical displacement [m] of each rail at each bearer (n, rails,

@@ -167,6 +167,21 @@ def numpy_rhs(system: SwitchSystem, t: float, x: np.ndarray, mode: DriveMode) ->
                 lateral = 0.0
             force[2 * p0] += lateral
             force[2 * p0 + 1] += normal
+        elif con.kind == "stretcher-bar":
+            # Along y only: k (|s| - p/2) beyond the play p/2 each way, with a C1 onset
+            # of length eps centred on |s| = p/2 (a quadratic k d^2 / (2 eps) in the depth
+            # d = |s| - p/2 + eps/2), plus c s' times the engaged share min(d/eps, 1).
+            p1 = con.ports[1]
+            k, c, play, eps = con.parameters[:4]
+            s, rate = u[2 * p1] - u[2 * p0], v[2 * p1] - v[2 * p0]
+            f = 0.0
+            for sign in (1.0, -1.0):
+                d = sign * s - 0.5 * play + 0.5 * eps
+                if d > 0.0:
+                    spring = d * d / (2 * eps) if d < eps else d - 0.5 * eps
+                    f += sign * k * spring + c * rate * min(d / eps, 1.0)
+            force[2 * p0] += f
+            force[2 * p1] -= f
         else:                                        # hopper
             p1 = con.ports[1]
             k, c = con.parameters[:2]

@@ -575,7 +575,8 @@ def dataclasses_replace_bearers(design):
 
     from switchtwin.design import default_drives
 
-    rail = dataclasses.replace(design.rail, n_elements=3, length=design.bearers[0].position)
+    rail = dataclasses.replace(design.rail, n_elements=3, length=design.bearers[0].position,
+                               segments=())
     bearer = dataclasses.replace(design.bearers[0], position=rail.length)
     rails = tuple(dataclasses.replace(spec, rail=rail) for spec in design.rails)
     model = dataclasses.replace(design.model, low_modes=2)
@@ -584,4 +585,4 @@ def dataclasses_replace_bearers(design):
                      for site in design.supports[:1])
     return dataclasses.replace(design, rail=rail, rails=rails, bearers=(bearer,),
                                drives=default_drives((bearer,)), model=model,
-                               supports=supports)
+                               supports=supports, stretcher_bars=())
