@@ -277,3 +277,66 @@ def test_a_run_shows_each_bars_tension_and_stretch() -> None:
     assert result.dataset["stretcher_bar_force"].attrs["units"] == "N"
     with pytest.raises(InputError):
         result.signal("stretcher_bar_force", stretcher_bar="SB9")
+
+
+def test_sweeps_and_written_designs_carry_the_bars_and_the_blade() -> None:
+    """A sweep names a bar's and a segment's values by their dotted names; a design the
+    optimiser writes (the TOML writer) keeps the segments, the heel and the bars."""
+    import tomllib
+
+    from switchtwin.sweep.names import resolve, with_values
+    from switchtwin.sweep.toml_out import dumps
+    from tests.test_switch_rail import PLANED, repoint_with
+
+    data = repoint_with(PLANED)
+    data["stretcher_bars"] = [TOE_BAR]
+    assert tomllib.loads(dumps(data, "written")) == data
+    edited = with_values(data, [(resolve(data, "stretcher_bars.SB1.play_mm"), 3.0),
+                                (resolve(data, "rail.segments[1].area_mm2"), 5000.0),
+                                (resolve(data, "rail.heel.rotational_stiffness_kNm_per_rad"),
+                                 800.0)])
+    design = parse_design(edited)
+    assert design.stretcher_bars[0].law.play == pytest.approx(3e-3)
+    assert design.rail.segments[1][1].area == pytest.approx(5e-3)
+    assert design.rail.heel.rotational_stiffness == pytest.approx(8e5)
+
+
+def test_the_web_form_and_the_stepper_carry_the_bars_and_the_blade() -> None:
+    """The web page's form lists the new keys with the validator's own ranges; the
+    step-by-step stepper (the FMU's engine) follows a barred switch on a planed rail as
+    a run in one go does (the stepper test's 0.05 deg and 0.1 A)."""
+    from switchtwin.control.command import SigmoidCommand
+    from switchtwin.scenarios import load_scenario, run_scenario
+    from switchtwin.simulate import SolverSettings
+    from switchtwin.stepper import Stepper
+    from switchtwin.web.form import design_fields
+    from tests.test_switch_rail import PLANED, repoint_with
+
+    data = repoint_with(PLANED)
+    data["stretcher_bars"] = [TOE_BAR]
+    fields = {f.name: f for f in design_fields(data)}
+    assert fields["stretcher_bars[0].play_mm"].allowed == ">= 0 mm"
+    assert fields["rail.heel.kind"].options == ("clamp", "spring")
+    assert fields["rail.segments[1].area_mm2"].allowed == "> 0 mm^2"
+    design = parse_design(data)
+    normal = load_scenario("normal")
+    scenario = dataclasses.replace(normal, duration=2.6, commands=normal.commands[:1])
+    truth = run_scenario(design, scenario, SolverSettings(output_step=1e-3),
+                         profiles=False).result
+    command = SigmoidCommand(scenario.commands, design.controller().command_duration)
+    stepper = Stepper(design)
+    n = len(stepper.drive_names)
+    times, angles, currents = [], [], []
+    while stepper.time < scenario.duration - 1e-9:
+        stepper.set_commands(np.full(n, command(stepper.time + 1e-3)))
+        stepper.step(1e-3)
+        values = stepper.outputs()
+        times.append(stepper.time)
+        angles.append(values["cam_angle"])
+        currents.append(values["current"])
+    angles, currents = np.array(angles), np.array(currents)
+    for k, drive in enumerate(stepper.drive_names):
+        angle = np.interp(times, truth.time, truth.signal("cam_angle", drive=drive))
+        current = np.interp(times, truth.time, truth.signal("current", drive=drive))
+        assert np.rad2deg(np.abs(angles[:, k] - angle).max()) <= 0.05, drive
+        assert np.abs(currents[:, k] - current).max() <= 0.1, drive
