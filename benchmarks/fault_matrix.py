@@ -47,8 +47,10 @@ FAST = SolverSettings(path="fast", output_step=STEP)
 TIGHT_FAST = SolverSettings(path="fast", output_step=STEP, fast=FastSettings().tightened(10))
 REFERENCE = SolverSettings(path="reference", rtol=1e-7, output_step=STEP)
 #: The reference against itself, 10x and 100x tighter: how well the run is defined at
-#: all.  (Both: in B1 shorted at 1.8 s the rtol-1e-8 run stands 0.15 A off the rtol-1e-7
-#: and 1e-9 runs, which agree within 0.0014 A.)
+#: all.  (Both: in B1 shorted at 1.8 s the rtol-1e-8 run stands 0.052 A off the rtol-1e-7
+#: one, the 1e-9 run 0.019 A; in single-bearer the dead cams' resting angles move by
+#: 0.14 deg at rtol 1e-8 with a round-off change of the rail's factorisation: runs that
+#: are ill-conditioned in themselves.)
 TIGHTER_REFERENCES = {"1e-8": SolverSettings(path="reference", rtol=1e-8, output_step=STEP),
                       "1e-9": SolverSettings(path="reference", rtol=1e-9, output_step=STEP)}
 #: The time shift [s] within which the cam angles' curves are compared besides.

@@ -138,15 +138,8 @@ class RailDesign:
 @functools.lru_cache(maxsize=32)
 def _switch_rail(length: float, n_elements: int, segments: tuple[tuple[float, RailSection], ...],
                  heel: Heel, rotary_inertia: bool, gravity: float) -> SwitchRail:
-    try:
-        return SwitchRail(length, n_elements, [SectionSegment(end, s) for end, s in segments],
-                          heel, rotary_inertia=rotary_inertia, gravity=gravity)
-    except InputError as error:
-        if error.field.startswith("segments["):      # in the design file's words and units
-            index = error.field[len("segments["):].split("]")[0]
-            raise InputError(f"rail.segments[{index}].end_mm", 1e3 * float(error.value),
-                             error.allowed.replace(" m", " x 1000 mm")) from None
-        raise
+    return SwitchRail(length, n_elements, [SectionSegment(end, s) for end, s in segments],
+                      heel, rotary_inertia=rotary_inertia, gravity=gravity)
 
 
 @functools.lru_cache(maxsize=32)
@@ -469,10 +462,7 @@ def _rail(table: Table) -> RailDesign:
                 else ())
     heel = _heel(table.table("heel")) if "heel" in table.data else Heel()
     table.finish()
-    design = RailDesign(length, elements, section, damping, gravity, segments, heel)
-    if not design.prismatic:
-        design.build()                 # its segments checked against the mesh here
-    return design
+    return RailDesign(length, elements, section, damping, gravity, segments, heel)
 
 
 def _segments(table: Table, numbers: dict[str, float], length: float, elements: int
@@ -485,13 +475,27 @@ def _segments(table: Table, numbers: dict[str, float], length: float, elements: 
                          "a non-empty list of [[rail.segments]] tables (end_mm and the "
                          "section keys that change)")
     segments = []
+    element_mm = length / elements / MM
+    start_mm = 0.0
     for index, entry in enumerate(entries):
         segment = Table(entry, f"{table.field('segments')}[{index}]")
-        end = segment.positive("end_mm", "mm") * MM
+        end_mm = segment.positive("end_mm", "mm")
+        nodes = end_mm / element_mm
+        if abs(nodes - round(nodes)) > 1e-6 or not end_mm > start_mm + 0.5 * element_mm:
+            raise InputError(segment.field("end_mm"), segment.data["end_mm"],
+                             f"a node beyond the previous end ({start_mm:g} mm): a multiple "
+                             f"of the element length {element_mm:g} mm (the nearest "
+                             f"{max(round(nodes), 1) * element_mm:g} mm)")
         own = {key: segment.number(key) for key, _ in _SECTION_KEYS.values()
                if key in segment.data}
         segment.finish()
-        segments.append((end, _section(segment, {**numbers, **own})))
+        segments.append((round(nodes) * element_mm * MM, _section(segment, {**numbers, **own})))
+        start_mm = round(nodes) * element_mm
+    if abs(start_mm - length / MM) > 1e-6 * element_mm:
+        last = f"{table.field('segments')}[{len(entries) - 1}].end_mm"
+        raise InputError(last, entries[-1].get("end_mm"),
+                         f"the rail's length {length / MM:g} mm (the segments cover the "
+                         "whole rail, heel to toe)")
     return tuple(segments)
 
 

@@ -226,7 +226,7 @@ def _first_crossing(watch: StateWatch, mode: Any, before: NDArray, after: NDArra
     """The earliest guard crossing in (t_old, t_new], located on the solver's dense
     output to 1e-10 of the step by bisection: (t, index, guard) or None.
 
-    The bisection runs on the step's fraction (35 halvings), so it ends however short
+    The bisection runs on the step's fraction (34 halvings), so it ends however short
     the step is beside its time: on times themselves, a step of 1e-6 s at t = 7 s has
     1e-10 of itself below the spacing of doubles there, and halving would never end."""
     best: tuple[float, int, int] | None = None

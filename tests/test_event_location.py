@@ -32,7 +32,7 @@ class LinearWatch:
         return before < 0.0 <= after
 
 
-@pytest.mark.parametrize("t_old, span", [(0.0, 1e-3), (7.224462, 8.94e-6), (11.9, 1e-9),
+@pytest.mark.parametrize("t_old, span", [(0.0, 1e-3), (7.224462, 8.8e-6), (11.9, 1e-9),
                                          (1e3, 1e-11)])
 def test_a_crossing_is_located_however_short_the_step(t_old, span) -> None:
     t_new = t_old + span
@@ -46,7 +46,7 @@ def test_a_crossing_is_located_however_short_the_step(t_old, span) -> None:
     assert t_old < moment <= t_new
     # on or after the crossing, within 1e-10 of the step (or the doubles' own spacing there)
     assert crossing - 2 * np.spacing(t_new) <= moment <= crossing + 1e-10 * span + 2 * np.spacing(t_new)
-    assert watch.calls <= 2 + 40                 # 35 halvings: it ends
+    assert watch.calls <= 2 + 40                 # 34 halvings: it ends
 
 
 def test_no_crossing_is_none() -> None:

@@ -297,3 +297,62 @@ def test_validate_refuses_a_switch_rail_and_says_why() -> None:
 
     with pytest.raises(InputError, match="closed forms"):
         validate_rail(parse_design(repoint_with(PLANED)))
+
+
+def test_a_pinned_blade_refuses_statics_and_a_rayleigh_fit() -> None:
+    rail = blade(REPOINT, Heel("pin"))
+    for call in (lambda: rail.static([PointForce(6.0, lateral=1.0)]),
+                 lambda: rail.rayleigh_damping(0.02, 0.02)):
+        with pytest.raises(InputError) as error:
+            call()
+        assert error.value.field == "heel.kind"
+
+
+def spring_heel_frequency(EI: float, m: float, L: float, k: float) -> float:
+    """The lowest bending frequency [Hz] of an Euler-Bernoulli cantilever on a root
+    rotational spring (v(0) = 0, EI v''(0) = k v'(0), free tip): the first root of the
+    determinant of v = A cosh + B sinh + C cos + D sin (beta x)."""
+    from scipy.optimize import brentq
+
+    def determinant(beta: float) -> float:
+        bl = beta * L
+        ch, sh, c, s = np.cosh(bl), np.sinh(bl), np.cos(bl), np.sin(bl)
+        rows = [[1.0, 0.0, 1.0, 0.0],                                   # v(0)
+                [EI * beta, -k, -EI * beta, -k],                        # EI v'' = k v'
+                [ch, sh, -c, -s],                                       # v''(L)
+                [sh, ch, s, -c]]                                        # v'''(L)
+        return float(np.linalg.det(np.array(rows)) / np.cosh(bl) ** 2)
+
+    grid = np.linspace(1e-3, 2.0 / L, 400)
+    values = [determinant(b) for b in grid]
+    first = next(i for i in range(len(grid) - 1) if values[i] * values[i + 1] < 0)
+    beta = brentq(determinant, grid[first], grid[first + 1], xtol=1e-14)
+    return beta**2 * np.sqrt(EI / m) / (2 * np.pi)
+
+
+@pytest.mark.parametrize("stiffness", [1e3, 1e5, 1e7])
+def test_a_spring_heels_lowest_lateral_mode_is_the_closed_forms(stiffness) -> None:
+    """Dynamics on the heel spring, from the characteristic equation (an independent
+    truth): Euler-Bernoulli (no shear, no rotary inertia), 33 elements, to 1e-5 (the
+    element's frequency error is O(h^4); measured 2e-7)."""
+    section = REPOINT.without_shear()
+    rail = SwitchRail(7.8, 33, [SectionSegment(7.8, section)], Heel("spring", stiffness),
+                      rotary_inertia=False)
+    lateral = rail.modes(count=4).of_kind("lateral", 1)[0]
+    expected = spring_heel_frequency(section.flexural_rigidity_lateral,
+                                     section.mass_per_length, 7.8, stiffness)
+    assert lateral == pytest.approx(expected, rel=1e-5)
+
+
+def test_segment_errors_speak_the_files_units_and_paths() -> None:
+    from switchtwin.design import parse_design
+
+    with pytest.raises(InputError) as error:
+        parse_design(repoint_with({"segments": [{"end_mm": 5100.0}, {"end_mm": 7800.0}]}))
+    assert error.value.field == "rail.segments[0].end_mm" and error.value.value == 5100.0
+    assert "236.364 mm" in error.value.allowed and "x 1000" not in error.value.allowed
+    data = repoint_with({})
+    data["rails"] = [{"name": "A"}, {"name": "B", "segments": [{"end_mm": 7000.0}]}]
+    with pytest.raises(InputError) as error:
+        parse_design(data)
+    assert error.value.field == "rails[1].segments[0].end_mm"

@@ -104,9 +104,12 @@ class FastSettings:
     and 0.052 A between rtol 1e-7, 1e-9 and 1e-8; paper cams, B3 shorted 0.020 A, whose
     stick-slip sequence differs from the reference's, 400 events against 386, and stays
     0.020 A off when tightened), in 1.3-1.5x the previous defaults' steps (``normal``
-    2,086), each 12-s run 0.11-1.1 s of wall time, the reference 1.8-13 s.  Twenty of
-    the twenty-one runs move toward the reference when tightened again (``tightened``,
-    ``run --check-accuracy``).
+    2,086), each 12-s run 0.11-1.1 s of wall time, the reference 1.8-13 s once its
+    kernels are loaded (36 s for a worker's first).  Tightened again (``tightened``,
+    ``run --check-accuracy``), eighteen of the twenty-one runs move toward the reference
+    in both currents and cam angles; single-bearer's cam angles (0.0005 -> 0.0007 deg)
+    and the paper cams' bearer1-fails currents (0.0003 -> 0.0003 A) move within the
+    reference's own spread, and the paper cams with B3 shorted stay 0.020 A off.
 
     ``tolerance_scale`` multiplies both methods' relative and absolute tolerances
     (whichever they are: their own or those given here), so that one number tightens the

@@ -288,7 +288,7 @@ class ClampedRail:
         node = _node_index(self.positions, x, field)
         if node == 0:
             raise InputError(field, x, f"a free node position in (0, {self.length:.6g}] m: "
-                                       "x = 0 is the clamp")
+                                       "x = 0 is the heel")
         return node
 
     def dof(self, node: int, name: str) -> int:
@@ -346,7 +346,11 @@ class ClampedRail:
     def stiffness_matrix(self) -> sp.csc_matrix:
         """Global stiffness K (n_dofs square, sparse) [N/m, N, N m]: the elements' and
         the heel's."""
-        return (self._assemble(self._element_matrices[0]) + self.heel_stiffness()).tocsc()
+        stiffness = self._assemble(self._element_matrices[0])
+        heel = self.heel_stiffness()
+        # (added only where there is one: a sum drops the explicit zeros of the assembled
+        # matrix, which reorders SuperLU's factorisation and moves results by round-off)
+        return (stiffness + heel).tocsc() if heel.nnz else stiffness
 
     @cached_property
     def mass_matrix(self) -> sp.csc_matrix:
@@ -355,7 +359,7 @@ class ClampedRail:
 
     def damping_matrix(self, damping: RayleighDamping | ModalDamping) -> sp.csc_matrix:
         """Rayleigh damping D = phi1 M + phi2 K, or constant modal damping
-        D = M Phi diag(2 zeta omega) Phi^T M over all 6 N modes (dense eigenproblem)."""
+        D = M Phi diag(2 zeta omega) Phi^T M over all n_dofs modes (dense eigenproblem)."""
         if isinstance(damping, ModalDamping):
             mass = self.mass_matrix.toarray()
             eigenvalues, shapes = la.eigh(self.stiffness_matrix.toarray(), mass)
@@ -368,6 +372,7 @@ class ClampedRail:
     def rayleigh_damping(self, ratio_lateral: float = 0.02,
                          ratio_vertical: float = 0.02) -> RayleighDamping:
         """Rayleigh damping with the given ratios at the 1st lateral and 1st vertical modes."""
+        self._stands("a Rayleigh fit to its first modes")
         modes = self.modes(count=6)
         omega_lateral = 2.0 * np.pi * modes.of_kind("lateral", 1)[0]
         omega_vertical = 2.0 * np.pi * modes.of_kind("vertical", 1)[0]
@@ -414,9 +419,17 @@ class ClampedRail:
         """Wrap a free-DOF vector (n_dofs,) as a :class:`RailDeflection` with the heel."""
         return RailDeflection(self.positions, self.to_full(free_dofs))
 
+    def _stands(self, what: str) -> None:
+        """Refuse ``what`` (an analysis that inverts K) on a rail that is a mechanism."""
+        if self.is_mechanism:
+            raise InputError("heel.kind", "pin",
+                             f"clamp or spring for {what}: a pinned blade alone turns "
+                             "freely about its heel (its stiffness is singular)")
+
     def static(self, forces: Iterable[PointForce] = (),
                self_weight: bool = False) -> RailDeflection:
         """Static deflection K u = F under point forces (and self-weight if asked)."""
+        self._stands("statics")
         load = self.load_vector(forces, self_weight)
         return self.deflection_from_vector(self._stiffness_factor.solve(load))
 
