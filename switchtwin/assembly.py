@@ -5,13 +5,14 @@ The assembly knows no physics.  From a :class:`~switchtwin.design.Design` it mak
 - one **body** per rail (its clamped FE rail reduced to a modal or Ritz basis with
   shapes at the rail's ports);
 - the **ports**: the nodes where something attaches (every bearer the rail is on, then
-  every sleeper support under it, then every stretcher bar on it), each with its two
-  directions y and z;
+  every sleeper support under it, every stretcher bar on it, then its stock-rail
+  contact nodes), each with its two directions y and z;
 - the **drive units** (a drive per cam, with its cascade when compiled);
 - the **connectors** on ports: each cam's pin contact (its law from the design),
   a deck under each bearer node, a hopper link between the rails at each bearer, a
   sleeper support (:mod:`switchtwin.parts.support`) under each support's rail nodes,
-  a stretcher bar (:mod:`switchtwin.parts.stretcher_bar`) between its two rails' nodes;
+  a stretcher bar (:mod:`switchtwin.parts.stretcher_bar`) between its two rails' nodes,
+  a stock-rail contact (:mod:`switchtwin.parts.stock_rail`) at each such node;
 
 and the index arrays that say which ports and drives each connector touches,
 from which :mod:`switchtwin.equations` computes the switch and the fast path's
@@ -165,6 +166,11 @@ class Assembly:
                 self.connectors.append(Connector(
                     "support", f"{site.name} {rail}", (port_of[(rail, site.name)],), -1,
                     _row(site.law.parameters())))
+        for site in design.stock_rail_contacts:
+            (rail,) = site.rails
+            self.connectors.append(Connector(
+                "stock-rail", f"{site.name} {rail}", (port_of[(rail, site.name)],), -1,
+                _row(site.law.parameters())))
         for bar in design.stretcher_bars:
             first, second = bar.rails
             self.connectors.append(Connector(
@@ -188,7 +194,8 @@ class Assembly:
         design = self.design
         sites = ([b for b in design.bearers if spec.name in b.rails]
                  + [s for s in design.supports if spec.name in s.rails]
-                 + [s for s in design.stretcher_bars if spec.name in s.rails])
+                 + [s for s in design.stretcher_bars if spec.name in s.rails]
+                 + [s for s in design.stock_rail_contacts if spec.name in s.rails])
         key = (spec.rail, tuple(site.position for site in sites), self.rail_basis,
                design.model.low_modes)
         if key not in built:

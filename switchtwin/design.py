@@ -23,6 +23,7 @@ from switchtwin.parts.hopper import HopperLink
 from switchtwin.parts.hopper_walls import HopperWalls
 from switchtwin.parts.paper_contact import PaperLaw
 from switchtwin.parts.pin_in_slot import PinInSlot
+from switchtwin.parts.stock_rail import StockRailContact
 from switchtwin.parts.stretcher_bar import StretcherBarLaw
 from switchtwin.parts.support import SupportLaw
 from switchtwin.control.cascade import CascadeGains
@@ -208,6 +209,27 @@ MAX_STRETCHER_BARS = 16
 
 
 @dataclass(frozen=True)
+class StockRailSite:
+    """A node of a switch rail that bears on its stock rail: name (e.g. "SRA3"),
+    position x [m] from the heel (a node of the rail where nothing else is), the rail
+    (a 1-tuple, as other sites have their rails) and its law
+    (:class:`switchtwin.parts.stock_rail.StockRailContact`: the shared ``[stock_rail]``
+    law at this rail's side and face, its face moved by an obstruction's thickness where
+    one is)."""
+
+    name: str
+    position: float
+    rails: tuple[str]
+    law: StockRailContact
+
+
+#: Most stock-rail contact nodes a design may have.
+MAX_STOCK_RAIL_CONTACTS = 256
+#: A stock rail's side as a design file writes it, and its sign.
+STOCK_RAIL_SIDES = {"+y": 1.0, "-y": -1.0}
+
+
+@dataclass(frozen=True)
 class DriveSpec:
     """One drive (motor, gearhead, cam): its name (e.g. "B1M1"), the bearer it sits on,
     the rail its cam acts on, its parameters that differ from the design's shared
@@ -297,6 +319,7 @@ class Design:
     lateral_flexibility: tuple[tuple[str, float], ...] = ()
     supports: tuple[SupportSite, ...] = ()
     stretcher_bars: tuple[StretcherBarSite, ...] = ()
+    stock_rail_contacts: tuple[StockRailSite, ...] = ()
 
     def __post_init__(self) -> None:
         if not self.rails:
@@ -919,7 +942,7 @@ RAIL_DAMPING_KEYS = {"rayleigh": ("model", "ratio_first_lateral", "ratio_first_v
 DESIGN_KEYS: dict[str, tuple[str, ...]] = {
     "": ("name", "rail", "rails", "bearers", "cam", "drive", "supply", "drives", "end_stops",
          "protection", "contact", "deck", "hopper", "support", "supports",
-         "stretcher_bars", "model",
+         "stretcher_bars", "stock_rail", "stock_rail_contacts", "obstructions", "model",
          "control"),
     "rail": _RAIL_KEYS,
     "rail.damping": ("model", "ratio", "ratios", "ratio_first_lateral", "ratio_first_vertical"),
@@ -955,6 +978,9 @@ DESIGN_KEYS: dict[str, tuple[str, ...]] = {
     "supports[]": ("name", "position_mm", "rails", "friction_coefficient"),
     "stretcher_bars[]": ("name", "position_mm", "rails", "stiffness_kN_per_mm",
                          "damping_N_s_per_mm", "play_mm", "smoothing_mm"),
+    "stock_rail": ("stiffness_N_per_mm", "damping_N_s_per_mm", "smoothing_mm"),
+    "stock_rail_contacts[]": ("rail", "side", "face_mm", "positions_mm", "name"),
+    "obstructions[]": ("rail", "position_mm", "thickness_mm"),
     "model": ("rail_basis", "low_modes"),
     "control": ("use", "sampling_rate_Hz", *SAMPLING_KEYS),
     "control.*": ("command_duration_s", "speed_feedforward", "sampling_rate_Hz", *SAMPLING_KEYS,
@@ -999,6 +1025,7 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
                          rails, bearers)
     bars = _stretcher_bars(top.take("stretcher_bars") if "stretcher_bars" in top.data
                            else None, rails, bearers, supports)
+    contacts = _stock_rail_contacts(top, rails, (*bearers, *supports, *bars))
     model_table = top.table("model")
     basis = model_table.choice("rail_basis", RAIL_BASES)
     low_modes = require_int_range(model_table.field("low_modes"), model_table.take("low_modes"),
@@ -1015,7 +1042,8 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
     shape, flexibility = lateral_statics(rails, bearers) if cam_fit == "lateral" else ((), ())
     return Design(name, rail, bearers, cam_clearance, drive, brake, contact, deck, hopper,
                   ModelOptions(basis, low_modes), controllers, default_controller, source,
-                  rails, drives, motor_constants, cam_fit, shape, flexibility, supports, bars)
+                  rails, drives, motor_constants, cam_fit, shape, flexibility, supports, bars,
+                  contacts)
 
 
 def _support_law(table: Table) -> SupportLaw:
@@ -1141,6 +1169,104 @@ def _stretcher_bars(entries: Any, rails: tuple[RailSpec, ...], bearers: tuple[Be
         exact = float(probes[pair[0]].positions[probes[pair[0]].node_at(position)])
         bars.append(StretcherBarSite(name, exact, pair, law))
     return tuple(bars)
+
+
+def _stock_rail_contacts(top: Table, rails: tuple[RailSpec, ...], others: tuple
+                         ) -> tuple[StockRailSite, ...]:
+    """``[stock_rail]`` (the contact law: stiffness_N_per_mm, damping_N_s_per_mm,
+    smoothing_mm), ``[[stock_rail_contacts]]`` (per rail: ``rail``, ``side`` "+y" or "-y"
+    where its stock rail is, ``positions_mm`` its contact nodes, ``face_mm`` the rail's
+    lateral displacement where it touches, one for all or a list with one per node, optionally ``name``, default "SR" and
+    the rail's name, its nodes numbered from the heel) and ``[[obstructions]]``
+    (``rail``, ``position_mm`` one of that rail's contact nodes, ``thickness_mm``)."""
+    entries = top.take("stock_rail_contacts") if "stock_rail_contacts" in top.data else None
+    blocks = top.take("obstructions") if "obstructions" in top.data else None
+    if entries is None:
+        if blocks is not None:
+            raise InputError("obstructions", blocks,
+                             "[[stock_rail_contacts]] to stand between (an obstruction sits "
+                             "between a rail's contact node and its stock rail)")
+        if "stock_rail" in top.data:
+            raise InputError("stock_rail_contacts", "<missing>",
+                             "given with [stock_rail] (its contact nodes)")
+        return ()
+    table = top.table("stock_rail")
+    law = dict(stiffness=table.positive("stiffness_N_per_mm", "N/mm") * N_PER_MM,
+               damping=table.nonnegative("damping_N_s_per_mm", "N s/mm") * N_PER_MM,
+               smoothing=table.positive("smoothing_mm", "mm") * MM)
+    table.finish()
+    if not isinstance(entries, list) or not entries:
+        raise InputError("stock_rail_contacts", entries,
+                         "a non-empty list of [[stock_rail_contacts]] tables, one per rail")
+    names = [spec.name for spec in rails]
+    probes = {spec.name: spec.rail.build() for spec in rails}
+    taken = {site.name for site in others}
+    sites: list[StockRailSite] = []
+    done: set[str] = set()
+    for index, entry in enumerate(entries):
+        entry_table = Table(entry, f"stock_rail_contacts[{index}]")
+        rail = entry_table.take("rail")
+        if rail not in names or rail in done:
+            raise InputError(entry_table.field("rail"), rail,
+                             f"one of {names} not given by another entry")
+        done.add(rail)
+        side = entry_table.choice("side", tuple(STOCK_RAIL_SIDES))
+        prefix = entry_table.take("name") if "name" in entry_table.data else f"SR{rail}"
+        positions = entry_table.take("positions_mm")
+        field = entry_table.field("positions_mm")
+        if not isinstance(positions, list) or not 1 <= len(positions) <= MAX_STOCK_RAIL_CONTACTS:
+            raise InputError(field, positions, f"a list of 1 to {MAX_STOCK_RAIL_CONTACTS} "
+                             "node positions [mm]")
+        faces = entry_table.take("face_mm")         # one for every node, or one each
+        if isinstance(faces, list):
+            if len(faces) != len(positions):
+                raise InputError(entry_table.field("face_mm"), faces,
+                                 f"a number, or a list of {len(positions)} (one per node of "
+                                 "positions_mm)")
+            faces = [require_finite(f"{entry_table.field('face_mm')}[{k}]", f) * MM
+                     for k, f in enumerate(faces)]
+        else:
+            faces = [require_finite(entry_table.field("face_mm"), faces) * MM] * len(positions)
+        entry_table.finish()
+        probe = probes[rail]
+        for k, position_mm in enumerate(positions):
+            position = require_finite(f"{field}[{k}]", position_mm) * MM
+            node = probe.node_at(position, field=f"{field}[{k}]")
+            here = [site.name for site in (*others, *sites) if rail in site.rails
+                    and probe.node_at(site.position) == node]
+            if here:
+                raise InputError(f"{field}[{k}]", position_mm,
+                                 f"a node of rail {rail} that nothing else is on "
+                                 f"({here[0]} is)")
+            name = f"{prefix}{k + 1}"
+            if name in taken:
+                raise InputError(entry_table.field("name"), prefix,
+                                 f"a prefix whose names are not taken ({name} is)")
+            taken.add(name)
+            sites.append(StockRailSite(name, float(probe.positions[node]), (rail,),
+                                       StockRailContact(**law, side=STOCK_RAIL_SIDES[side],
+                                                        face=faces[k])))
+    if blocks is not None:
+        if not isinstance(blocks, list):
+            raise InputError("obstructions", blocks, "a list of [[obstructions]] tables")
+        for index, block in enumerate(blocks):
+            block_table = Table(block, f"obstructions[{index}]")
+            rail = block_table.take("rail")
+            if rail not in done:
+                raise InputError(block_table.field("rail"), rail,
+                                 f"a rail with stock-rail contacts, one of {sorted(done)}")
+            position = block_table.number("position_mm") * MM
+            thickness = block_table.positive("thickness_mm", "mm") * MM
+            block_table.finish()
+            node = probes[rail].node_at(position, field=block_table.field("position_mm"))
+            hit = [k for k, site in enumerate(sites) if site.rails == (rail,)
+                   and probes[rail].node_at(site.position) == node]
+            if not hit:
+                raise InputError(block_table.field("position_mm"), block["position_mm"],
+                                 f"one of rail {rail}'s stock-rail contact nodes")
+            site = sites[hit[0]]
+            sites[hit[0]] = replace(site, law=site.law.obstructed(thickness))
+    return tuple(sites)
 
 
 def _rail_field(data: dict[str, Any]) -> Any:

@@ -79,7 +79,8 @@ from numpy.typing import NDArray
 
 from switchtwin import equations as eq
 from switchtwin.errors import InputError
-from switchtwin.parts import cam, deck, end_stop, hopper, hopper_walls, stretcher_bar, support
+from switchtwin.parts import (cam, deck, end_stop, hopper, hopper_walls, stock_rail,
+                              stretcher_bar, support)
 from switchtwin.parts import drive as drive_part
 from switchtwin.parts.drive import (BC_, BM_, CGH_, DIODE_FORWARD, DIODE_REVERSE, JC_, J_, KB_,
                                     KGH_,
@@ -119,7 +120,8 @@ C_FROM_DRIVE, C_ON_PORTS, C_DISSIPATION, C_CAM_LATERAL, C_CAM_VERTICAL = range(5
 N_CON_POWERS = 5
 #: Connector kinds whose law has an elastic potential (the others' net work is booked as
 #: non-conservative).
-CONSERVATIVE_KINDS = (eq.HOPPER_WALLS, eq.DECK, eq.HOPPER, eq.SUPPORT, eq.STRETCHER_BAR)
+CONSERVATIVE_KINDS = (eq.HOPPER_WALLS, eq.DECK, eq.HOPPER, eq.SUPPORT, eq.STRETCHER_BAR,
+                      eq.STOCK_RAIL)
 #: Per rail: powers [W] (work of the port forces on it, modal damping) ...
 R_PORT_WORK, R_DAMPING = range(2)
 #: ... and stored energies [J].
@@ -150,6 +152,11 @@ def connector_storage(c, x, sw, work, mode):
                 support.dissipation(par[support.K_], par[support.C_], par[support.EPS_],
                                     par[support.MU_], par[support.KT_], par[support.CT_], state,
                                     mode[row, eq.CON_DIRECTION_], z, vy, vz), 0.0, 0.0)
+    if kind == eq.STOCK_RAIL:
+        k, damping, eps = par[stock_rail.K_], par[stock_rail.C_], par[stock_rail.EPS_]
+        side, face = par[stock_rail.SIDE_], par[stock_rail.FACE_]
+        return (stock_rail.potential(k, eps, side, face, y),
+                stock_rail.dissipation(k, damping, eps, side, face, y, vy), 0.0, 0.0)
     if kind == eq.STRETCHER_BAR:
         p1 = sw.con_port[c, 1]
         stretch = work.port_u[2 * p1] - y

@@ -46,6 +46,7 @@ from switchtwin.parts import (
     hopper_walls,
     paper_contact,
     pin_in_slot,
+    stock_rail,
     stretcher_bar,
 )
 from switchtwin.parts import protection, support, thermal
@@ -83,10 +84,11 @@ from switchtwin.parts.drive import (
 )
 
 #: Connector kinds and the parameters each row of ``con_par`` holds.
-PIN_IN_SLOT, PAPER_PIN, DECK, HOPPER, HOPPER_WALLS, SUPPORT, STRETCHER_BAR = range(7)
+PIN_IN_SLOT, PAPER_PIN, DECK, HOPPER, HOPPER_WALLS, SUPPORT, STRETCHER_BAR, STOCK_RAIL = (
+    range(8))
 CONNECTOR_KINDS = {"pin-in-slot": PIN_IN_SLOT, "paper": PAPER_PIN, "deck": DECK,
                    "hopper": HOPPER, "hopper-walls": HOPPER_WALLS, "support": SUPPORT,
-                   "stretcher-bar": STRETCHER_BAR}
+                   "stretcher-bar": STRETCHER_BAR, "stock-rail": STOCK_RAIL}
 #: A pin connector's row: cam profile (lateral radius, vertical radius, clearance [m]),
 #: then its law's parameters.
 CAM_AY, CAM_AZ, CAM_CLEARANCE, LAW_ = range(4)
@@ -350,6 +352,13 @@ def evaluate_connector(c, x, con_kind, con_port, con_drive, con_par, unit_state,
         if want_jac:
             jac[c, 1, 1], jac[c, 1, 3] = f_z, f_vz
         return 0.0, f, 0.0, 0.0, 0.0
+    if kind == STOCK_RAIL:              # laterally, against a fixed face
+        f, f_y, f_vy = stock_rail.force(
+            con_par[c, stock_rail.K_], con_par[c, stock_rail.C_], con_par[c, stock_rail.EPS_],
+            con_par[c, stock_rail.SIDE_], con_par[c, stock_rail.FACE_], y, vy)
+        if want_jac:
+            jac[c, 0, 0], jac[c, 0, 2] = f_y, f_vy
+        return f, 0.0, 0.0, 0.0, 0.0
     if kind == SUPPORT:
         row = unit_state.shape[0] + c
         law = support.force(con_par[c, support.K_], con_par[c, support.C_],
@@ -682,6 +691,9 @@ def transitions(x, sw, mode, port_u, port_v, out):
         y, z = port_u[2 * p0], port_u[2 * p0 + 1]
         if kind == DECK or kind == SUPPORT:
             out[row] = -z
+        elif kind == STOCK_RAIL:                        # the blade's penetration
+            out[row] = -stock_rail.gap(con_par[c, stock_rail.SIDE_],
+                                       con_par[c, stock_rail.FACE_], y)
         elif kind == STRETCHER_BAR:                     # past its play, either way
             tension, compression = stretcher_bar.depths(
                 con_par[c, stretcher_bar.PLAY_], con_par[c, stretcher_bar.EPS_],

@@ -13,6 +13,8 @@ unit and meaning in attributes and are indexed by labelled dimensions:
   displacement at each support, the support's forces and its friction state;
 - ``stretcher_bar`` ("SB1", ...), for a design with stretcher bars: each bar's tension
   and stretch;
+- ``stock_rail_contact`` ("SRA1", ...), for a design with stock rails: the gap at each
+  contact node and the stock rail's force there;
 - ``profile_time`` and ``x``: rail deflection profiles at chosen times.
 
 A run's energy ledger (:mod:`switchtwin.energy`: supply, losses, changes of stored
@@ -74,6 +76,12 @@ STRETCHER_BAR_SIGNALS = (
      "node toward the second; < 0: compression)"),
     ("stretcher_bar_stretch", "m", "lateral stretch: y of the bar's second rail's node minus "
      "its first's"),
+)
+#: (variable, unit, description) of each per-stock-rail-contact signal.
+STOCK_RAIL_SIGNALS = (
+    ("stock_rail_gap", "m", "gap between the switch rail's node and its stock rail (> 0 "
+     "open; < 0 pressed in)"),
+    ("stock_rail_force", "N", "lateral force of the stock rail on the switch rail, +y"),
 )
 HOPPER_SIGNALS = (
     ("hopper_stretch_lateral", "m", "y of rail B's node minus rail A's at the bearer"),
@@ -191,6 +199,14 @@ class Result:
             return []
 
     @property
+    def stock_rail_contacts(self) -> list[str]:
+        """The stock-rail contact nodes' names (none for a design without)."""
+        try:
+            return self._label_list("stock_rail_contact")
+        except KeyError:
+            return []
+
+    @property
     def stretcher_bars(self) -> list[str]:
         """The stretcher bars' names (none for a design without)."""
         try:
@@ -200,12 +216,13 @@ class Result:
 
     def signal(self, name: str, drive: str | None = None, bearer: str | None = None,
                rail: str | None = None, support: str | None = None,
-               stretcher_bar: str | None = None) -> NDArray:
-        """One signal as a NumPy array, picked by drive, bearer, rail, support and
-        stretcher bar."""
+               stretcher_bar: str | None = None,
+               stock_rail_contact: str | None = None) -> NDArray:
+        """One signal as a NumPy array, picked by drive, bearer, rail, support, stretcher
+        bar and stock-rail contact."""
         selection: dict[str, int] = {}
         picked = (("drive", drive), ("bearer", bearer), ("rail", rail), ("support", support),
-                  ("stretcher_bar", stretcher_bar))
+                  ("stretcher_bar", stretcher_bar), ("stock_rail_contact", stock_rail_contact))
         for dimension, label in picked:
             if label is not None:
                 labels = self._label_list(dimension)
@@ -351,10 +368,13 @@ def build_dataset(time: NDArray, drives: list[str], bearers: list[str],
                   rails: list[str] | None = None, supports: list[str] | None = None,
                   per_support: dict[str, NDArray] | None = None,
                   stretcher_bars: list[str] | None = None,
-                  per_bar: dict[str, NDArray] | None = None) -> xr.Dataset:
+                  per_bar: dict[str, NDArray] | None = None,
+                  stock_rail_contacts: list[str] | None = None,
+                  per_contact: dict[str, NDArray] | None = None) -> xr.Dataset:
     """Assemble the labelled dataset from arrays shaped (time, drive), (time, rail,
     bearer), (time, bearer), with sleeper supports (time, rail, support) and with
-    stretcher bars (time, stretcher_bar)."""
+    stretcher bars (time, stretcher_bar) and with stock-rail contacts (time,
+    stock_rail_contact)."""
     variables = {}
     for name, unit, description in DRIVE_SIGNALS:
         variables[name] = xr.Variable(("time", "drive"), per_drive[name],
@@ -377,4 +397,9 @@ def build_dataset(time: NDArray, drives: list[str], bearers: list[str],
             variables[name] = xr.Variable(("time", "stretcher_bar"), per_bar[name],
                                           {"units": unit, "long_name": description})
         coords["stretcher_bar"] = stretcher_bars
+    if stock_rail_contacts:
+        for name, unit, description in STOCK_RAIL_SIGNALS:
+            variables[name] = xr.Variable(("time", "stock_rail_contact"), per_contact[name],
+                                          {"units": unit, "long_name": description})
+        coords["stock_rail_contact"] = stock_rail_contacts
     return xr.Dataset(variables, coords=coords, attrs=attributes)

@@ -141,7 +141,8 @@ DEFERRED = ("voltage", "gearhead_torque", "load_torque", "friction_torque",
             "pin_force_lateral", "pin_force_vertical", "deck_force",
             "hopper_force_lateral", "hopper_force_vertical", "support_lateral",
             "support_vertical", "support_force_lateral", "support_force_vertical",
-            "support_friction", "stretcher_bar_force", "stretcher_bar_stretch")
+            "support_friction", "stretcher_bar_force", "stretcher_bar_stretch",
+            "stock_rail_gap", "stock_rail_force")
 
 
 def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[float] = (),
@@ -263,6 +264,9 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
         if system.stretcher_bar_names:
             arrays.update({name: (("time", "stretcher_bar"), values)
                            for name, values in outputs["stretcher_bars"].items()})
+        if system.stock_rail_names:
+            arrays.update({name: (("time", "stock_rail_contact"), values)
+                           for name, values in outputs["stock_rails"].items()})
         if rows is None:
             held["arrays"] = arrays
         return arrays
@@ -285,18 +289,21 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
     drives, bearers = list(system.drive_names), list(system.bearer_names)
     rails, supports = list(system.rail_names), list(system.support_names)
     bars = list(system.stretcher_bar_names)
+    contacts = list(system.stock_rail_names)
 
     def build(attrs: dict) -> xr.Dataset:
         arrays = {**{name: (dims, values() if callable(values) else values)
                      for name, (dims, values) in eager.items()}, **deferred()}
         groups: dict[tuple[str, ...], dict[str, NDArray]] = {
             ("time", "drive"): {}, ("time", "rail", "bearer"): {}, ("time", "bearer"): {},
-            ("time", "rail", "support"): {}, ("time", "stretcher_bar"): {}}
+            ("time", "rail", "support"): {}, ("time", "stretcher_bar"): {},
+            ("time", "stock_rail_contact"): {}}
         for name, (dims, values) in arrays.items():
             groups[dims][name] = values
-        per_drive, per_node, per_bearer, per_support, per_bar = groups.values()
+        per_drive, per_node, per_bearer, per_support, per_bar, per_contact = groups.values()
         dataset = build_dataset(trajectory.time, drives, bearers, per_drive, per_node,
-                                per_bearer, attrs, rails, supports, per_support, bars, per_bar)
+                                per_bearer, attrs, rails, supports, per_support, bars, per_bar,
+                                contacts, per_contact)
         if profile_times:
             dataset = dataset.merge(_profiles(system, trajectory, profile_times))
         return dataset
@@ -306,6 +313,8 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
         labels["support"] = supports
     if bars:
         labels["stretcher_bar"] = bars
+    if contacts:
+        labels["stock_rail_contact"] = contacts
     result = Result.from_arrays(trajectory.time, labels, eager, attributes, build,
                                 deferred=(DEFERRED, deferred))
     energy: dict[str, Callable] = {}

@@ -30,6 +30,7 @@ from switchtwin.assembly import Assembly
 from switchtwin.control.cascade import CascadedPI
 from switchtwin.design import Design
 from switchtwin.errors import SwitchtwinError
+from switchtwin.parts import stock_rail
 from switchtwin.parts import support as support_part
 from switchtwin.parts.drive import CAM_ANGLE, CAM_SPEED, CURRENT, MOTOR_ANGLE, MOTOR_SPEED
 from switchtwin.sensors import Sensors
@@ -264,6 +265,7 @@ class SwitchSystem:
         self.bearer_names = tuple(b.name for b in design.bearers)
         self.support_names = tuple(site.name for site in design.supports)
         self.stretcher_bar_names = tuple(bar.name for bar in design.stretcher_bars)
+        self.stock_rail_names = tuple(site.name for site in design.stock_rail_contacts)
         self.layout = StateLayout(tuple(assembly.rail_q), tuple(assembly.rail_v),
                                   assembly.unit_state, assembly.controller,
                                   assembly.n_states, tuple(assembly.state_names()))
@@ -595,9 +597,17 @@ class SwitchSystem:
             "stretcher_bar_force": con_out[:, bars, 0],
             "stretcher_bar_stretch": (port_u[:, [2 * sw.con_port[c, 1] for c in bars]]
                                       - port_u[:, [2 * sw.con_port[c, 0] for c in bars]])}
+        # Stock-rail contacts (n, contacts): the gap (> 0 open) and the stock rail's force.
+        contacts = [c for c, con in enumerate(self.assembly.connectors)
+                    if con.kind == "stock-rail"]
+        side = sw.con_par[contacts, stock_rail.SIDE_]
+        face = sw.con_par[contacts, stock_rail.FACE_]
+        stock_rails = {
+            "stock_rail_gap": side * (face - port_u[:, [2 * sw.con_port[c, 0] for c in contacts]]),
+            "stock_rail_force": con_out[:, contacts, 0]}
         return {"interaction": interaction, "voltage": voltage, "friction_torque": friction,
                 "gearhead_torque": gearhead, "load_torque": torque, "supports": supports,
-                "stretcher_bars": stretcher_bars}
+                "stretcher_bars": stretcher_bars, "stock_rails": stock_rails}
 
     def node_motion(self, states: NDArray) -> tuple[NDArray, NDArray]:
         """Lateral and vertical displacement [m] of each rail at each bearer (n, rails,

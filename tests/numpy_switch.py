@@ -167,6 +167,12 @@ def numpy_rhs(system: SwitchSystem, t: float, x: np.ndarray, mode: DriveMode) ->
                 lateral = 0.0
             force[2 * p0] += lateral
             force[2 * p0 + 1] += normal
+        elif con.kind == "stock-rail":
+            # Laterally against a fixed face y_s on side s: penetration p = s (y - y_s),
+            # pushed back along -s by the deck's unilateral law.
+            k, c, eps, side, face = con.parameters[:5]
+            force[2 * p0] += -side * unilateral(side * (u[2 * p0] - face), side * v[2 * p0],
+                                                k, c, eps)
         elif con.kind == "stretcher-bar":
             # Along y only: k (|s| - p/2) beyond the play p/2 each way, with a C1 onset
             # of length eps centred on |s| = p/2 (a quadratic k d^2 / (2 eps) in the depth

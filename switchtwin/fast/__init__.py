@@ -588,4 +588,4 @@ def dataclasses_replace_bearers(design):
                      for site in design.supports[:1])
     return dataclasses.replace(design, rail=rail, rails=rails, bearers=(bearer,),
                                drives=default_drives((bearer,)), model=model,
-                               supports=supports, stretcher_bars=())
+                               supports=supports, stretcher_bars=(), stock_rail_contacts=())
