@@ -484,7 +484,7 @@ def _failed_note(run: ScenarioRun) -> str:
                 f"{p.rotor_damping:.3g} N m s viscous at the motor")
     circuit = {"open": "open terminals (no current)",
                "short": (f"shorted terminals braking the motor by K_T K_b / R = "
-                         f"{p.torque_constant * p.back_emf_constant / p.resistance:.3g} N m s"),
+                         f"{p.torque_constant * p.back_emf_constant / p.circuit_resistance:.3g} N m s"),
                "diode": "a freewheel diode (braking while it conducts)"}
     resistance = ", ".join(circuit[t] for t in sorted(terminals)) + ", " + (
         f"holding brake {p.brake_torque:g} N m at the motor plus gearhead friction"

@@ -28,7 +28,7 @@ from switchtwin.parts.stretcher_bar import StretcherBarLaw
 from switchtwin.parts.support import SupportLaw
 from switchtwin.control.cascade import CascadeGains
 from switchtwin.control.sampling import SPEED_SENSORS, Sampling
-from switchtwin.errors import InputError, require_finite, require_int_range
+from switchtwin.errors import InputError, UnknownKeyError, require_finite, require_int_range
 from switchtwin.rail import (
     MAX_ELEMENTS,
     ClampedRail,
@@ -810,11 +810,43 @@ def _drive(table: Table, supply: Table) -> tuple[DriveParameters, bool, str]:
         brake_torque=table.nonnegative("brake_torque_Nm", "N m"),
         friction_speed=table.positive("friction_speed_rad_s", "rad/s"),
         supply_voltage=supply.positive("voltage_V", "V"),
+        cable_resistance=_cable_resistance(supply),
     )
     brake = table.boolean("brake")
     table.finish()
     supply.finish()
     return parameters, brake, motor_constants
+
+
+#: Copper's resistivity at 20 degC [ohm mm^2/m] (IEC 60228: annealed copper, 1/58).
+COPPER_RESISTIVITY = 1.0 / 58.0
+
+
+def _cable_resistance(supply: Table) -> float:
+    """The supply cable's loop resistance [ohm]: 2 L rho / A, its two conductors
+    (``cable_length_m`` from the supply to the motor, ``cable_cross_section_mm2`` each,
+    copper at 20 degC unless ``cable_resistivity_ohm_mm2_per_m`` says otherwise); 0
+    without a cable."""
+    keys = ("cable_length_m", "cable_cross_section_mm2")
+    given = [key in supply.data for key in keys]
+    if not any(given) and "cable_resistivity_ohm_mm2_per_m" not in supply.data:
+        return 0.0
+    if not all(given):
+        missing = keys[given.index(False)]
+        try:
+            supply.take(missing)                   # a misspelt key is reported as unknown
+        except UnknownKeyError:
+            raise
+        except InputError:
+            raise InputError(supply.field(missing), "<missing>",
+                             "given with the cable's other keys (length and "
+                             "cross-section)") from None
+    length = supply.nonnegative("cable_length_m", "m")
+    area = supply.positive("cable_cross_section_mm2", "mm^2")
+    resistivity = (supply.positive("cable_resistivity_ohm_mm2_per_m", "ohm mm^2/m")
+                   if "cable_resistivity_ohm_mm2_per_m" in supply.data
+                   else COPPER_RESISTIVITY)
+    return 2.0 * length * resistivity / area
 
 
 def _contact(table: Table) -> HopperWalls | PinInSlot | PaperLaw:
@@ -957,7 +989,8 @@ DESIGN_KEYS: dict[str, tuple[str, ...]] = {
                   "deck", "hopper"),
     "cam": ("clearance_mm", "fit"),
     "drive": ("motor_constants", "brake", *_DRIVE_KEYS),
-    "supply": ("voltage_V",),
+    "supply": ("voltage_V", "cable_length_m", "cable_cross_section_mm2",
+               "cable_resistivity_ohm_mm2_per_m"),
     "drives[]": ("bearer", "rail", "name", "cam_radius_mm", "cam_vertical_radius_mm",
                  *_DRIVE_KEYS),
     "end_stops": ("margin_deg", "stiffness_Nm_per_rad", "damping_Nm_s_per_rad",

@@ -103,9 +103,10 @@ SOURCE, LOSS, STORED, NONCONSERVATIVE, TRANSFER = ("source", "loss", "stored",
 #: Per drive, powers [W].
 DRIVE_POWERS = ("supply", "motor_constant_mismatch", "copper", "rotor_viscous",
                 "gearhead_coulomb", "brake", "cam_damping", "cam_work", "diode",
-                "end_stop_dissipation", "gearhead_damping")
+                "end_stop_dissipation", "gearhead_damping", "cable")
 (P_SUPPLY, P_MISMATCH, P_COPPER, P_ROTOR_VISCOUS, P_COULOMB, P_BRAKE, P_CAM_DAMPING,
- P_CAM_WORK, P_DIODE, P_END_STOP, P_GEARHEAD_DAMPING) = range(len(DRIVE_POWERS))
+ P_CAM_WORK, P_DIODE, P_END_STOP, P_GEARHEAD_DAMPING,
+ P_CABLE) = range(len(DRIVE_POWERS))
 N_DRIVE_POWERS = len(DRIVE_POWERS)
 #: Per drive, stored energies [J].
 DRIVE_ENERGIES = ("magnetic", "rotor_kinetic", "cam_kinetic", "gearhead_strain",
@@ -237,11 +238,8 @@ def sample_powers(times, states, segment, modes, drifts, voltage, sw, work, driv
             powered, brake = mode[d, eq.POWERED_] > 0.5, mode[d, eq.BRAKE_] > 0.5
             terminal = int(mode[d, eq.TERMINAL_])
             omega_m, omega_c = x[s[eq.U_WM]], x[s[eq.U_WC]]
-            resistance, torque_constant, back_emf = par[R_], par[KT_], par[KB_]
-            if chosen.shape[0]:
-                resistance *= eq.drift_multiplier(t, chosen, d, 0)
-                torque_constant *= eq.drift_multiplier(t, chosen, d, 1)
-                back_emf *= eq.drift_multiplier(t, chosen, d, 2)
+            resistance, torque_constant, back_emf, winding = eq.circuit_constants(
+                t, par, chosen, d)
             # The current that flows: the state's while powered, what the terminal circuit
             # of an unpowered drive lets through (none for an open circuit).
             i = drive_part.circuit(resistance, par[L_], back_emf, par[VD_], x[s[eq.U_I]],
@@ -263,7 +261,8 @@ def sample_powers(times, states, segment, modes, drifts, voltage, sw, work, driv
             out = drive_power[row, d]
             out[P_SUPPLY] = voltage[row, d] * i
             out[P_MISMATCH] = (torque_constant - back_emf) * i * omega_m
-            out[P_COPPER] = resistance * i * i
+            out[P_COPPER] = winding * i * i
+            out[P_CABLE] = (resistance - winding) * i * i
             out[P_ROTOR_VISCOUS] = par[BM_] * omega_m * omega_m
             out[P_COULOMB] = coulomb * omega_m
             out[P_BRAKE] = (friction - coulomb) * omega_m
@@ -321,6 +320,7 @@ TERMS = (
     Term("motor_constant_mismatch", SOURCE, "drive",
          "made by K_T != K_b: (K_T - K_b) integral of i omega_M (0 for K_T = K_b)"),
     Term("copper", LOSS, "drive", "armature copper loss, R i^2"),
+    Term("cable", LOSS, "drive", "supply cable loss, R_cable i^2 (0 without a cable)"),
     Term("rotor_viscous", LOSS, "drive", "motor and gearhead viscous loss, (B_M + B_GH) w_M^2"),
     Term("gearhead_coulomb", LOSS, "drive", "gearhead Coulomb friction, T_c tanh(w_M / w_eps) w_M"),
     Term("brake", LOSS, "drive", "holding brake of an unpowered drive, its torque times w_M"),

@@ -81,6 +81,7 @@ from switchtwin.parts.drive import (
     WEPS_,
     J_,
     R_,
+    RCABLE_,
 )
 
 #: Connector kinds and the parameters each row of ``con_par`` holds.
@@ -462,6 +463,20 @@ def port_stiffness(x, sw, work, mode, out):
 
 # -- drive units --------------------------------------------------------------------------------
 @njit(cache=True, error_model="numpy", inline="always")
+def circuit_constants(t, p, drifts, d):
+    """Drive ``d``'s (circuit resistance [ohm], K_T [N m/A], K_b [V s/rad], winding
+    resistance [ohm]) at time ``t`` [s] from its parameter row ``p``, each drifted
+    (``drifts``: the segment's drift rows): the circuit is the winding's resistance plus
+    its supply cable's (which does not drift), the winding's alone heats it."""
+    winding, torque_constant, back_emf = p[R_], p[KT_], p[KB_]
+    if drifts.shape[0]:
+        winding *= drift_multiplier(t, drifts, d, 0)
+        torque_constant *= drift_multiplier(t, drifts, d, 1)
+        back_emf *= drift_multiplier(t, drifts, d, 2)
+    return winding + p[RCABLE_], torque_constant, back_emf, winding
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def drift_multiplier(t, drifts, d, parameter):
     """Product of the drift multipliers on drive ``d``'s parameter (0: R, 1: K_T, 2: K_b)."""
     factor = 1.0
@@ -489,11 +504,8 @@ def unit_rates(t, d, s, load_torque, sw_cascade, drive_par, gain_par, mode, drif
     jammed = mode[d, JAMMED_] > 0.5
     frozen = mode[d, FROZEN_]
     want_jac = jd >= 0
-    resistance, torque_constant, back_emf = drive_par[d, R_], drive_par[d, KT_], drive_par[d, KB_]
-    if drifts.shape[0]:
-        resistance *= drift_multiplier(t, drifts, d, 0)
-        torque_constant *= drift_multiplier(t, drifts, d, 1)
-        back_emf *= drift_multiplier(t, drifts, d, 2)
+    resistance, torque_constant, back_emf, winding = circuit_constants(t, drive_par[d], drifts,
+                                                                       d)
     # The controller: the compiled cascade, or a voltage from outside.
     gv = cascade_jac
     demand = inputs[d, IN_VOLTAGE]
@@ -531,7 +543,7 @@ def unit_rates(t, d, s, load_torque, sw_cascade, drive_par, gain_par, mode, drif
     rates[U_IW] = rate_w if live else 0.0
     rates[U_II] = rate_i if live else 0.0
     if p[CTH_] > 0.0:                       # the winding, heated by the current that flows
-        rates[8] = thermal.heating(resistance * v[20] * v[20], s[8], p[RTH_], p[CTH_],
+        rates[8] = thermal.heating(winding * v[20] * v[20], s[8], p[RTH_], p[CTH_],
                                    p[TAMB_])[0]
     if not want_jac:
         return voltage
@@ -568,11 +580,7 @@ def holding_guard(t, x, s, p, mode, drifts, d):
     """Drive ``d``'s brake at time ``t`` [s]: its capacity minus the holding torque it must
     give [N m], with the drifted R, K_T and K_b the rates use (``drifts``: the segment's
     drift rows, as :func:`unit_rates` takes them)."""
-    resistance, torque_constant, back_emf = p[R_], p[KT_], p[KB_]
-    if drifts.shape[0]:
-        resistance *= drift_multiplier(t, drifts, d, 0)
-        torque_constant *= drift_multiplier(t, drifts, d, 1)
-        back_emf *= drift_multiplier(t, drifts, d, 2)
+    resistance, torque_constant, back_emf, _ = circuit_constants(t, p, drifts, d)
     flowing = drive_part.circuit(resistance, p[L_], back_emf, p[VD_], x[s[U_I]], x[s[U_WM]],
                                  0.0, mode[d, POWERED_] > 0.5, int(mode[d, TERMINAL_]),
                                  mode[d, BLOCKED_] > 0.5)[0]
@@ -638,10 +646,7 @@ def guards(t, x, sw, mode, drifts, out):
             if sw.unit_heat[d] >= 0:
                 out[d, protection.HEAT] = protection.heat_guard(p[TTRIP_], x[sw.unit_heat[d]])
         elif terminal == drive_part.DIODE_FORWARD or terminal == drive_part.DIODE_REVERSE:
-            back_emf, resistance = p[KB_], p[R_]
-            if drifts.shape[0]:
-                back_emf *= drift_multiplier(t, drifts, d, 2)
-                resistance *= drift_multiplier(t, drifts, d, 0)
+            resistance, _, back_emf, _ = circuit_constants(t, p, drifts, d)
             bias = drive_part.diode_bias(p[VD_], back_emf, x[s[U_WM]], terminal)
             out[d, protection.DIODE] = protection.diode_guard(
                 mode[d, BLOCKED_] < 0.5, x[s[U_I]], bias,
@@ -1011,17 +1016,14 @@ def full_jacobian(t, x, jac, sw, mode, drifts, inputs, work):
         if heat < 0:
             continue
         p, s = sw.drive_par[d], unit_state[d]
-        resistance, back_emf = p[R_], p[KB_]
-        if drifts.shape[0]:
-            resistance *= drift_multiplier(t, drifts, d, 0)
-            back_emf *= drift_multiplier(t, drifts, d, 2)
+        resistance, _, back_emf, winding = circuit_constants(t, p, drifts, d)
         flowing = drive_part.circuit(resistance, p[L_], back_emf, p[VD_], x[s[U_I]],
                                      x[s[U_WM]], 0.0, mode[d, POWERED_] > 0.5,
                                      int(mode[d, TERMINAL_]), mode[d, BLOCKED_] > 0.5)
-        heating = thermal.heating(resistance * flowing[0] * flowing[0], x[heat], p[RTH_],
+        heating = thermal.heating(winding * flowing[0] * flowing[0], x[heat], p[RTH_],
                                   p[CTH_], p[TAMB_])
         jac[heat, heat] += heating[1]
-        jac[heat, s[U_I]] += heating[2] * 2.0 * resistance * flowing[0] * flowing[5]
+        jac[heat, s[U_I]] += heating[2] * 2.0 * winding * flowing[0] * flowing[5]
 
 
 @njit(cache=True, error_model="numpy")
@@ -1084,13 +1086,12 @@ def sample_outputs(times, states, segment, modes, drifts, inputs, sw, work, port
             powered = mode[d, POWERED_] > 0.5
             if mode[d, STUCK_] > 0.5:       # the brake holds: it gives what holding takes
                 t = times[row]              # with the drifted constants the rates use
-                flowing = drive_part.circuit(p[R_] * drift_multiplier(t, chosen, d, 0), p[L_],
-                                             p[KB_] * drift_multiplier(t, chosen, d, 2),
-                                             p[VD_], s[U_I], s[U_WM], 0.0, powered,
-                                             int(mode[d, TERMINAL_]),
+                resistance, torque_constant, back_emf, _ = circuit_constants(t, p, chosen, d)
+                flowing = drive_part.circuit(resistance, p[L_], back_emf, p[VD_], s[U_I],
+                                             s[U_WM], 0.0, powered, int(mode[d, TERMINAL_]),
                                              mode[d, BLOCKED_] > 0.5)[0]
                 friction[row, d] = drive_part.holding_torque(
-                    p[KT_] * drift_multiplier(t, chosen, d, 1), flowing, p[KGH_], p[CGH_],
+                    torque_constant, flowing, p[KGH_], p[CGH_],
                     p[N_], s[U_TM], s[U_TC], s[U_WC])
             else:
                 friction[row, d] = drive_part.friction_torque(

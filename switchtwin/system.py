@@ -716,7 +716,7 @@ class SwitchSystem:
             if self.packed.unit_heat[d] >= 0:
                 x[self.packed.unit_heat[d]] = unit.parameters.ambient_temperature
         currents = x[lay.unit_state[:, CURRENT]]
-        resistance = np.array([u.parameters.resistance for u in self.assembly.units])
+        resistance = np.array([u.parameters.circuit_resistance for u in self.assembly.units])
         holding_voltage = np.where(mode.powered, resistance * currents, 0.0)
         initial = self.controller.initial_state(self.sensors(x, mode), holding_voltage)
         if self.compiled_controller:

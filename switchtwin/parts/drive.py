@@ -96,7 +96,11 @@ class DriveParameters:
     gearhead_coulomb_torque: Coulomb friction at the motor shaft [N m]
     brake_torque: holding-brake torque at the motor shaft when unpowered [N m]
     friction_speed: speed scale omega_eps of the regularised friction [rad/s]
-    supply_voltage: the supply limit |V| <= V_max [V]
+    supply_voltage: the supply limit |V| <= V_max [V], at the supply's end of the cable
+    cable_resistance: R_cable, the supply cable's loop resistance [ohm] (0: none): in
+        series with the armature (the voltage is applied, and an unpowered drive's
+        terminals shorted or on their diode, at the supply's end), so the circuit is
+        R + R_cable while the winding's copper loss and heating are R i^2 alone
     stop_low, stop_high: cam angles where the end stops begin [rad]
     stop_stiffness: the stops' stiffness [N m/rad] (0: no stops)
     stop_damping: the stops' damping [N m s/rad]
@@ -150,6 +154,7 @@ class DriveParameters:
     thermal_capacity: float = 0.0
     ambient_temperature: float = 20.0
     trip_temperature: float = math.inf
+    cable_resistance: float = 0.0
 
     def __post_init__(self) -> None:
         positive = ("resistance", "inductance", "torque_constant", "back_emf_constant",
@@ -185,6 +190,11 @@ class DriveParameters:
             if not getattr(self, low) < 0.0 < math.pi < getattr(self, high):
                 raise InputError(f"drive.{low}", (getattr(self, low), getattr(self, high)),
                                  f"{low} < 0 and {high} > pi [rad]: beyond the cam's travel")
+
+    @property
+    def circuit_resistance(self) -> float:
+        """R + R_cable [ohm]: the armature's circuit, its supply cable included."""
+        return self.resistance + self.cable_resistance
 
     @property
     def rotor_inertia(self) -> float:
@@ -234,10 +244,10 @@ PACKED = ("resistance", "inductance", "torque_constant", "back_emf_constant",
           "stop_smoothing", "diode_voltage", "gearhead_structural_damping",
           "supply_voltage", "limit_low", "limit_high", "trip_current", "trip_time",
           "stall_current", "stall_time", "thermal_resistance", "thermal_capacity",
-          "ambient_temperature", "trip_temperature")
+          "ambient_temperature", "trip_temperature", "cable_resistance")
 (R_, L_, KT_, KB_, J_, BM_, N_, KGH_, JC_, BC_, TC_, TB_, WEPS_, SLO_, SHI_, SK_, SC_, SEPS_,
  VD_, CGH_, VMAX_, LLO_, LHI_, TRIP_I_, TRIP_T_, STALL_I_, STALL_T_, RTH_, CTH_, TAMB_,
- TTRIP_) = range(len(PACKED))
+ TTRIP_, RCABLE_) = range(len(PACKED))
 N_RATE_PARAMETERS = VMAX_
 
 #: Terminal circuits of an unpowered drive (a power-loss fault chooses; a limit switch
@@ -382,11 +392,11 @@ def free_steady_state(p: DriveParameters, voltage: float) -> tuple[float, float]
     With no load, the gearhead carries only the cam's viscous torque:
     T_go = B_C omega_C = B_C omega_M / n.  Balancing the motor,
         K_T i = (B_M + B_GH) omega_M + B_C omega_M / n^2,
-        V = R i + K_b omega_M,
-    so omega_M = V K_T / (R B_eq + K_T K_b), B_eq = B_M + B_GH + B_C / n^2.
+        V = (R + R_cable) i + K_b omega_M,
+    so omega_M = V K_T / ((R + R_cable) B_eq + K_T K_b), B_eq = B_M + B_GH + B_C / n^2.
     """
     damping = p.rotor_damping + p.cam_damping / p.gear_ratio**2
-    speed = voltage * p.torque_constant / (p.resistance * damping
+    speed = voltage * p.torque_constant / (p.circuit_resistance * damping
                                            + p.torque_constant * p.back_emf_constant)
     current = damping * speed / p.torque_constant
     return speed, current
