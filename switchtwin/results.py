@@ -190,29 +190,27 @@ class Result:
             raise InputError("signal", name, f"one of {sorted(self.dataset.data_vars)}")
         return self.dataset[name]
 
+    def _optional_labels(self, dimension: str) -> list[str]:
+        """The labels of a dimension only some designs have (none where this one has not)."""
+        try:
+            return self._label_list(dimension)
+        except KeyError:
+            return []
+
     @property
     def supports(self) -> list[str]:
         """The sleeper supports' names (none for a design without)."""
-        try:
-            return self._label_list("support")
-        except KeyError:
-            return []
+        return self._optional_labels("support")
 
     @property
     def stock_rail_contacts(self) -> list[str]:
         """The stock-rail contact nodes' names (none for a design without)."""
-        try:
-            return self._label_list("stock_rail_contact")
-        except KeyError:
-            return []
+        return self._optional_labels("stock_rail_contact")
 
     @property
     def stretcher_bars(self) -> list[str]:
         """The stretcher bars' names (none for a design without)."""
-        try:
-            return self._label_list("stretcher_bar")
-        except KeyError:
-            return []
+        return self._optional_labels("stretcher_bar")
 
     def signal(self, name: str, drive: str | None = None, bearer: str | None = None,
                rail: str | None = None, support: str | None = None,

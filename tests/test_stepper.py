@@ -26,14 +26,14 @@ def forward(duration: float = 2.8):
     return dataclasses.replace(normal, duration=duration, commands=normal.commands[:1])
 
 
-def test_stepped_commands_follow_the_whole_run() -> None:
-    """1-ms steps with the normal command sampled at each step's end: within the FMU
-    issue's 0.05 deg and 0.1 A of the run in one go."""
-    scenario = forward()
-    truth = run_scenario(DESIGN, scenario, SolverSettings(output_step=1e-3),
+def check_stepped_against_whole(design, scenario) -> Stepper:
+    """Step ``design`` through ``scenario``'s commands at 1 ms (each sampled at its
+    step's end) and hold it within the FMU issue's 0.05 deg and 0.1 A of the run in one
+    go; return the stepper."""
+    truth = run_scenario(design, scenario, SolverSettings(output_step=1e-3),
                          profiles=False).result
-    command = SigmoidCommand(scenario.commands, DESIGN.controller().command_duration)
-    stepper = Stepper(DESIGN)
+    command = SigmoidCommand(scenario.commands, design.controller().command_duration)
+    stepper = Stepper(design)
     times, angles, currents = [], [], []
     n = len(stepper.drive_names)
     while stepper.time < scenario.duration - 1e-9:
@@ -49,7 +49,13 @@ def test_stepped_commands_follow_the_whole_run() -> None:
         current = np.interp(times, truth.time, truth.signal("current", drive=drive))
         assert np.rad2deg(np.abs(angles[:, k] - angle).max()) <= 0.05, drive
         assert np.abs(currents[:, k] - current).max() <= 0.1, drive
-    assert stepper.throw_complete()
+    return stepper
+
+
+def test_stepped_commands_follow_the_whole_run() -> None:
+    """1-ms steps with the normal command sampled at each step's end: within the FMU
+    issue's 0.05 deg and 0.1 A of the run in one go."""
+    assert check_stepped_against_whole(DESIGN, forward()).throw_complete()
 
 
 def test_a_saved_state_replays_the_same_steps() -> None:

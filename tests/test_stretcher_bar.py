@@ -305,11 +305,9 @@ def test_the_web_form_and_the_stepper_carry_the_bars_and_the_blade() -> None:
     """The web page's form lists the new keys with the validator's own ranges; the
     step-by-step stepper (the FMU's engine) follows a barred switch on a planed rail as
     a run in one go does (the stepper test's 0.05 deg and 0.1 A)."""
-    from switchtwin.control.command import SigmoidCommand
-    from switchtwin.scenarios import load_scenario, run_scenario
-    from switchtwin.simulate import SolverSettings
-    from switchtwin.stepper import Stepper
+    from switchtwin.scenarios import load_scenario
     from switchtwin.web.form import design_fields
+    from tests.test_stepper import check_stepped_against_whole
     from tests.test_switch_rail import PLANED, repoint_with
 
     data = repoint_with(PLANED)
@@ -320,23 +318,5 @@ def test_the_web_form_and_the_stepper_carry_the_bars_and_the_blade() -> None:
     assert fields["rail.segments[1].area_mm2"].allowed == "> 0 mm^2"
     design = parse_design(data)
     normal = load_scenario("normal")
-    scenario = dataclasses.replace(normal, duration=2.6, commands=normal.commands[:1])
-    truth = run_scenario(design, scenario, SolverSettings(output_step=1e-3),
-                         profiles=False).result
-    command = SigmoidCommand(scenario.commands, design.controller().command_duration)
-    stepper = Stepper(design)
-    n = len(stepper.drive_names)
-    times, angles, currents = [], [], []
-    while stepper.time < scenario.duration - 1e-9:
-        stepper.set_commands(np.full(n, command(stepper.time + 1e-3)))
-        stepper.step(1e-3)
-        values = stepper.outputs()
-        times.append(stepper.time)
-        angles.append(values["cam_angle"])
-        currents.append(values["current"])
-    angles, currents = np.array(angles), np.array(currents)
-    for k, drive in enumerate(stepper.drive_names):
-        angle = np.interp(times, truth.time, truth.signal("cam_angle", drive=drive))
-        current = np.interp(times, truth.time, truth.signal("current", drive=drive))
-        assert np.rad2deg(np.abs(angles[:, k] - angle).max()) <= 0.05, drive
-        assert np.abs(currents[:, k] - current).max() <= 0.1, drive
+    check_stepped_against_whole(design, dataclasses.replace(normal, duration=2.6,
+                                                            commands=normal.commands[:1]))
