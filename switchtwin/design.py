@@ -699,6 +699,8 @@ _DRIVE_KEYS = {
     "gearhead_coulomb_torque_Nm": ("gearhead_coulomb_torque", 1.0, "N m"),
     "friction_speed_rad_s": ("friction_speed", 1.0, "rad/s"),
     "brake_torque_Nm": ("brake_torque", 1.0, "N m"),
+    # (a drive's own supply cable, its loop resistance: where [supply]'s cable is not its)
+    "cable_resistance_ohm": ("cable_resistance", 1.0, "ohm"),
 }
 _POSITIVE_DRIVE = {"resistance", "inductance", "torque_constant", "back_emf_constant",
                    "motor_inertia", "gear_ratio", "gearhead_stiffness", "cam_inertia",

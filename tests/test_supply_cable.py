@@ -111,3 +111,26 @@ def test_a_distant_supply_costs_voltage_then_speed(throws) -> None:
         assert run.result.signal("lateral", bearer="B1", rail="A")[-1] == pytest.approx(
             0.1332, abs=2e-4)
     assert np.rad2deg(on(farther, "cam_angle")).max() < 179.0
+
+
+def test_a_drive_may_have_its_own_cable() -> None:
+    """A [[drives]] entry's ``cable_resistance_ohm`` is that drive's loop alone (a machine
+    further from its supply than the others); its cable loss is its own."""
+    from switchtwin.scenarios import load_scenario, run_scenario
+
+    data = with_cable(cable_length_m=100.0, cable_cross_section_mm2=2.5)
+    data["drives"] = [{"bearer": b, "rail": r} for b in ("B1", "B2", "B3") for r in ("A", "B")]
+    data["drives"][0]["cable_resistance_ohm"] = 3.0
+    design = parse_design(data)
+    assert design.drive_parameters("B1M1").cable_resistance == 3.0
+    assert design.drive_parameters("B1M2").cable_resistance == pytest.approx(2 * 100 / 145.0)
+    data["drives"][0]["cable_resistance_ohm"] = -1.0
+    with pytest.raises(InputError) as error:
+        parse_design(data)
+    assert error.value.field == "drives[0].cable_resistance_ohm"
+    normal = load_scenario("normal")
+    throw = dataclasses.replace(normal, duration=3.0, commands=normal.commands[:1])
+    data["drives"][0]["cable_resistance_ohm"] = 3.0
+    ledger = run_scenario(parse_design(data), throw, profiles=False).result.energy()
+    ratio = ledger.part("B1M1")["cable"] / ledger.part("B1M2")["cable"]
+    assert ratio == pytest.approx(3.0 / (2 * 100 / 145.0), rel=0.02)   # the same current
