@@ -1176,6 +1176,9 @@ def _stretcher_bars(entries: Any, rails: tuple[RailSpec, ...], bearers: tuple[Be
         name = (_name(table, "name", taken_names | {b.name for b in bars},
                       "stretcher bar, support or bearer")
                 if "name" in table.data else f"SB{index + 1}")
+        if name in taken_names | {b.name for b in bars}:     # a default already taken
+            raise InputError(table.field("name"), "<missing>",
+                             f"given: the default {name} is another site's name")
         pair = tuple(names[:2])
         if "rails" in table.data:
             pair = table.take("rails")
@@ -1262,6 +1265,12 @@ def _stock_rail_contacts(top: Table, rails: tuple[RailSpec, ...], others: tuple
                      for k, f in enumerate(faces)]
         else:
             faces = [require_finite(entry_table.field("face_mm"), faces) * MM] * len(positions)
+        for k, face in enumerate(faces):       # the rails rest at y = 0: not in the stock rail
+            if STOCK_RAIL_SIDES[side] * face < 0.0:
+                raise InputError(entry_table.field("face_mm"), entry_table.data["face_mm"],
+                                 f"{'>=' if side == '+y' else '<='} 0 mm at every node (a "
+                                 f"stock rail on the {side} side of the rail at rest; node "
+                                 f"{k + 1} is not)")
         entry_table.finish()
         probe = probes[rail]
         for k, position_mm in enumerate(positions):
@@ -1300,6 +1309,14 @@ def _stock_rail_contacts(top: Table, rails: tuple[RailSpec, ...], others: tuple
                 raise InputError(block_table.field("position_mm"), block["position_mm"],
                                  f"one of rail {rail}'s stock-rail contact nodes")
             site = sites[hit[0]]
+            if site.law.obstruction > 0.0:
+                raise InputError(block_table.field("position_mm"), block["position_mm"],
+                                 f"a node without an obstruction ({site.name} has one)")
+            rest_gap = site.law.side * site.law.face       # the rails rest at y = 0
+            if not thickness < rest_gap:
+                raise InputError(block_table.field("thickness_mm"), block["thickness_mm"],
+                                 f"less than the gap at rest there ({rest_gap / MM:g} mm): an "
+                                 "obstruction sits in the open gap")
             sites[hit[0]] = replace(site, law=site.law.obstructed(thickness))
     return tuple(sites)
 

@@ -676,7 +676,8 @@ def transitions(x, sw, mode, port_u, port_v, out):
     (:func:`n_transitions`), each from its part's own geometry: > 0 in contact, its sign
     change a contact's onset or release.  Per connector: a hopper-walls pin's floor, right
     wall and left wall depths (:func:`switchtwin.parts.hopper_walls.depths`) [m], another
-    pin law's vertical penetration [m], a deck's penetration -z [m]; per drive: its cam's
+    pin law's vertical penetration [m], a deck's penetration -z [m], a stock-rail contact's
+    penetration [m], a stretcher bar's depth past its play [m]; per drive: its cam's
     overtravel beyond each end stop [rad] (a jammed cam: none).  Where there is no contact
     to watch the value is +1.  ``port_u``, ``port_v`` (P,) are scratch.
 

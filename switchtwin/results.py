@@ -42,7 +42,8 @@ from switchtwin.errors import InputError
 #: (variable, unit, description) of each per-drive signal.
 DRIVE_SIGNALS = (
     ("current", "A", "armature current"),
-    ("voltage", "V", "applied motor voltage (after the supply limit)"),
+    ("voltage", "V", "applied voltage, at the supply's end of any cable (after the supply "
+     "limit)"),
     ("motor_angle", "rad", "motor shaft angle"),
     ("motor_speed", "rad/s", "motor shaft speed"),
     ("cam_angle", "rad", "cam angle"),
@@ -72,16 +73,17 @@ SUPPORT_SIGNALS = (
 #: (variable, unit, description) of each per-bearer signal.
 #: (variable, unit, description) of each per-stretcher-bar signal.
 STRETCHER_BAR_SIGNALS = (
-    ("stretcher_bar_force", "N", "tension of the stretcher bar (its pull on its first rail's "
-     "node toward the second; < 0: compression)"),
+    ("stretcher_bar_force", "N", "+y force of the stretcher bar on its first rail's node "
+     "(tension where the second rail lies at +y of the first)"),
     ("stretcher_bar_stretch", "m", "lateral stretch: y of the bar's second rail's node minus "
      "its first's"),
 )
 #: (variable, unit, description) of each per-stock-rail-contact signal.
 STOCK_RAIL_SIGNALS = (
     ("stock_rail_gap", "m", "gap between the switch rail's node and its stock rail (> 0 "
-     "open; < 0 pressed in)"),
-    ("stock_rail_force", "N", "lateral force of the stock rail on the switch rail, +y"),
+     "open; < 0 pressed in; an obstruction holds it above its thickness)"),
+    ("stock_rail_force", "N", "lateral force of the stock rail (or of an obstruction against "
+     "it) on the switch rail, +y"),
 )
 HOPPER_SIGNALS = (
     ("hopper_stretch_lateral", "m", "y of rail B's node minus rail A's at the bearer"),

@@ -597,11 +597,12 @@ class SwitchSystem:
             "stretcher_bar_force": con_out[:, bars, 0],
             "stretcher_bar_stretch": (port_u[:, [2 * sw.con_port[c, 1] for c in bars]]
                                       - port_u[:, [2 * sw.con_port[c, 0] for c in bars]])}
-        # Stock-rail contacts (n, contacts): the gap (> 0 open) and the stock rail's force.
+        # Stock-rail contacts (n, contacts; the assembly's in the design's order): the gap to
+        # the stock rail itself (> 0 open; an obstruction stops it above 0) and the force.
         contacts = [c for c, con in enumerate(self.assembly.connectors)
                     if con.kind == "stock-rail"]
-        side = sw.con_par[contacts, stock_rail.SIDE_]
-        face = sw.con_par[contacts, stock_rail.FACE_]
+        side = np.array([site.law.side for site in self.design.stock_rail_contacts])
+        face = np.array([site.law.face for site in self.design.stock_rail_contacts])
         stock_rails = {
             "stock_rail_gap": side * (face - port_u[:, [2 * sw.con_port[c, 0] for c in contacts]]),
             "stock_rail_force": con_out[:, contacts, 0]}

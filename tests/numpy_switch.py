@@ -229,6 +229,8 @@ def numpy_rhs(system: SwitchSystem, t: float, x: np.ndarray, mode: DriveMode) ->
                     torque_constant *= drift.multiplier(t)
                 else:
                     back_emf *= drift.multiplier(t)
+        winding = resistance                    # heats the winding
+        resistance += p.cable_resistance        # the supply cable, in series (no drift)
         reading = theta_c if np.isnan(mode.frozen_angle[d]) else mode.frozen_angle[d]
         current = i if powered else 0.0
         reference, rate_p = pi(angle_cmd - reading, int_p, g.position_kp, g.position_ki,
@@ -273,7 +275,7 @@ def numpy_rhs(system: SwitchSystem, t: float, x: np.ndarray, mode: DriveMode) ->
         out[s] = rates
         heat = assembly.unit_heat[d]
         if heat >= 0:                     # C dT/dt = R i^2 - (T - T_ambient) / R_th
-            out[heat] = (resistance * current**2 - (x[heat] - p.ambient_temperature)
+            out[heat] = (winding * current**2 - (x[heat] - p.ambient_temperature)
                          / p.thermal_resistance) / p.thermal_capacity
     return out
 
@@ -299,7 +301,7 @@ def linear_drive_matrices(p) -> tuple[NDArray, NDArray, NDArray]:
     k = p.gearhead_stiffness
     c = p.gearhead_structural_damping
     A = np.zeros((5, 5))
-    A[CURRENT, CURRENT] = -p.resistance / p.inductance
+    A[CURRENT, CURRENT] = -p.circuit_resistance / p.inductance
     A[CURRENT, MOTOR_SPEED] = -p.back_emf_constant / p.inductance
     A[MOTOR_ANGLE, MOTOR_SPEED] = 1.0
     A[MOTOR_SPEED, CURRENT] = p.torque_constant / p.rotor_inertia

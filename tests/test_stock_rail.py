@@ -60,9 +60,10 @@ def test_the_law_is_its_definition(side) -> None:
 
 def test_an_obstruction_moves_the_face_towards_the_open_side() -> None:
     closing_up = stock_rail.StockRailContact(K, C, EPS, 1.0, 0.13)
-    assert closing_up.obstructed(5e-3).face == pytest.approx(0.125)
+    assert closing_up.obstructed(5e-3).contact_face == pytest.approx(0.125)
+    assert closing_up.obstructed(5e-3).face == 0.13                 # the stock rail stays
     closing_down = stock_rail.StockRailContact(K, C, EPS, -1.0, 0.0)
-    assert closing_down.obstructed(5e-3).face == pytest.approx(0.005)
+    assert closing_down.obstructed(5e-3).contact_face == pytest.approx(0.005)
     with pytest.raises(InputError) as error:
         closing_up.obstructed(0.0)
     assert error.value.field == "obstruction.thickness"
@@ -102,7 +103,8 @@ def test_a_design_file_places_the_contacts_and_the_obstruction() -> None:
     assert names == ["SRA1", "SRA2", "SRB1", "SRB2"]
     b2 = design.stock_rail_contacts[3]
     assert b2.rails == ("B",) and b2.law.side == 1.0
-    assert b2.law.face == pytest.approx((FREE_END_MM[1] - 5.0) * 1e-3)
+    assert b2.law.face == pytest.approx(FREE_END_MM[1] * 1e-3)
+    assert b2.law.contact_face == pytest.approx((FREE_END_MM[1] - 5.0) * 1e-3)
     assert design.stock_rail_contacts[2].law.face == pytest.approx((FREE_END_MM[0] + 1) * 1e-3)
 
 
@@ -120,6 +122,15 @@ def test_a_design_file_places_the_contacts_and_the_obstruction() -> None:
     (lambda d: d.update(obstructions=[{"rail": "B", "position_mm": node_mm(32),
                                        "thickness_mm": 0.0}]), "obstructions[0].thickness_mm"),
     (lambda d: d["stock_rail"].update(stiffness_N_per_mm=0.0), "stock_rail.stiffness_N_per_mm"),
+    # a stock rail on the -y side with its face at +5 mm: the rail would rest inside it
+    (lambda d: d["stock_rail_contacts"][0].update(face_mm=5.0), "stock_rail_contacts[0].face_mm"),
+    # an obstruction on the closed blade A (no open gap there), one thicker than the gap
+    (lambda d: d.update(obstructions=[{"rail": "A", "position_mm": node_mm(32),
+                                       "thickness_mm": 3.0}]), "obstructions[0].thickness_mm"),
+    (lambda d: d.update(obstructions=[{"rail": "B", "position_mm": node_mm(32),
+                                       "thickness_mm": 130.0}]), "obstructions[0].thickness_mm"),
+    (lambda d: d.update(obstructions=[{"rail": "B", "position_mm": node_mm(32),
+                                       "thickness_mm": 5.0}] * 2), "obstructions[1].position_mm"),
 ])
 def test_bad_stock_rail_input_names_the_field(edit, field) -> None:
     data = with_stock_rails()
@@ -170,7 +181,8 @@ def blocked_runs():
 def test_an_obstruction_stops_the_throw_short(blocked_runs) -> None:
     """Free: rail A leaves its stock rail (its gaps open to the rail's own throw there) and
     B's nodes end where the free throw puts them, touching nothing.  With 5 mm at B's
-    node 32 the blade stops on it: the cams press it in (measured 1.85 mm, 90 kN at 50 kN/mm),
+    node 32 the blade stops on it: the cams press it in (measured 1.85 mm, 90 kN at 50 kN/mm;
+    its gap to the stock rail 3.15 mm),
     B1 ends 3 mm short of the 133.2-mm throw and the drives draw more (11.7 against
     7.96 A).  The stop, the force and the currents come from the run, not from the inputs."""
     free, blocked = blocked_runs["free"], blocked_runs["blocked"]
@@ -180,7 +192,8 @@ def test_an_obstruction_stops_the_throw_short(blocked_runs) -> None:
     force = blocked.signal("stock_rail_force", stock_rail_contact="SRB2")
     gap = blocked.signal("stock_rail_gap", stock_rail_contact="SRB2")
     assert force[-1] < -10e3                       # N: pushing B back (-y)
-    assert gap[-1] < 0.0 and abs(gap[-1]) < 5e-3   # pressed in, far less than the block
+    # the gap to the stock rail: held open by the block, less the block's squeeze
+    assert 0.0 < gap[-1] < 5e-3
     toe_free = free.signal("lateral", bearer="B1", rail="B")[-1]
     toe_blocked = blocked.signal("lateral", bearer="B1", rail="B")[-1]
     assert toe_free == pytest.approx(0.1332, abs=2e-4)

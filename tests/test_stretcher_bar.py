@@ -158,20 +158,25 @@ def test_compiled_equations_and_jacobian_carry_the_bar(barred_system) -> None:
     bars = [c for c, con in enumerate(system.assembly.connectors)
             if con.kind == "stretcher-bar"]
     assert len(bars) == 2
-    # rails pulled apart laterally at the bars by up to 2 mm, both ways, moving
+    # rails pulled apart laterally at the bars by millimetres, both ways, moving: past
+    # the 1-mm bar's play and through its onsets (checked below)
     lay = system.layout
-    for trial in range(4):
+    engaged = 0
+    for trial in range(6):
         x = x0.copy()
         for r in range(len(lay.rail_q)):
             q, v = lay.rail_q[r], lay.rail_v[r]
-            x[q] += rng.normal(scale=2e-4, size=q.stop - q.start) * (1 if r == 0 else -1)
-            x[v] += rng.normal(scale=2e-3, size=v.stop - v.start)
+            x[q] += rng.normal(scale=2e-3, size=q.stop - q.start) * (1 if r == 0 else -1)
+            x[v] += rng.normal(scale=2e-2, size=v.stop - v.start)
+        outputs = system.outputs(np.array([1.2]), x[None, :], np.zeros(1, dtype=np.int64),
+                                 [mode])["stretcher_bars"]
+        engaged += int(np.abs(outputs["stretcher_bar_force"][0, 0]) > 0.0)
         truth = numpy_rhs(system, 1.2, x, mode)
         compiled = system.rhs(1.2, x, mode)
         assert np.abs(compiled - truth).max() <= 1e-9 * np.abs(truth).max() + 1e-9
         jac = system.jacobian(1.2, x, mode)
-        for column in [*range(lay.rail_q[0].start, lay.rail_q[0].start + 6),
-                       *range(lay.rail_v[1].start, lay.rail_v[1].start + 4)]:
+        for column in [*range(lay.rail_q[0].start, lay.rail_q[0].stop),
+                       *range(lay.rail_v[1].start, lay.rail_v[1].start + 6)]:
             step = 1e-7 * max(1.0, abs(x[column]))
             up, down = x.copy(), x.copy()
             up[column] += step
@@ -179,6 +184,7 @@ def test_compiled_equations_and_jacobian_carry_the_bar(barred_system) -> None:
             difference = (system.rhs(1.2, up, mode) - system.rhs(1.2, down, mode)) / (2 * step)
             scale = np.abs(difference).max() + 1e-9
             assert np.abs(jac[:, column] - difference).max() <= 1e-4 * scale, column
+    assert engaged >= 2                          # the play-limited bar took load
 
 
 def test_a_barred_switch_closes_its_ledger_and_agrees_on_both_paths() -> None:
@@ -320,3 +326,11 @@ def test_the_web_form_and_the_stepper_carry_the_bars_and_the_blade() -> None:
     normal = load_scenario("normal")
     check_stepped_against_whole(design, dataclasses.replace(normal, duration=2.6,
                                                             commands=normal.commands[:1]))
+
+
+def test_a_bars_default_name_may_not_be_taken() -> None:
+    with pytest.raises(InputError) as error:
+        parse_design(with_bars(TOE_BAR | {"name": "SB2"},
+                               {k: v for k, v in TOE_BAR.items() if k != "name"}
+                               | {"position_mm": 7800.0 * 25 / 33}))
+    assert error.value.field == "stretcher_bars[1].name"

@@ -134,3 +134,27 @@ def test_a_drive_may_have_its_own_cable() -> None:
     ledger = run_scenario(parse_design(data), throw, profiles=False).result.energy()
     ratio = ledger.part("B1M1")["cable"] / ledger.part("B1M2")["cable"]
     assert ratio == pytest.approx(3.0 / (2 * 100 / 145.0), rel=0.02)   # the same current
+
+
+def test_compiled_equations_carry_the_cable() -> None:
+    """The compiled equations with a cable against tests/numpy_switch.py's NumPy statement
+    (the circuit R + R_cable), in the powered mode and with drifted resistances."""
+    from switchtwin.system import Drift, SwitchSystem
+    from tests.numpy_switch import numpy_rhs
+    from tests.test_fast import build_controller, forward
+
+    data = with_cable(cable_length_m=300.0, cable_cross_section_mm2=2.5)
+    data["drives"] = [{"bearer": b, "rail": r} for b in ("B1", "B2", "B3") for r in ("A", "B")]
+    data["drives"][2]["cable_resistance_ohm"] = 1.5
+    design = parse_design(data)
+    system = SwitchSystem(design, build_controller(design, forward()))
+    x = system.equilibrium()
+    lay = system.layout
+    x[lay.unit_state[:, 0]] = np.linspace(-6.0, 7.0, lay.n_drives)      # currents [A]
+    x[lay.unit_state[:, 2]] = np.linspace(30.0, -20.0, lay.n_drives)    # motor speeds
+    base = system.initial_mode()
+    for mode in (base, dataclasses.replace(base, drifts=(Drift(2, "resistance", 0.0, 1.6,
+                                                                0.5),))):
+        truth = numpy_rhs(system, 1.3, x, mode)
+        compiled = system.rhs(1.3, x, mode)
+        assert np.abs(compiled - truth).max() <= 1e-9 * np.abs(truth).max() + 1e-9

@@ -161,7 +161,7 @@ def test_drives_entries_know_every_drive_key_they_accept():
         if key == "back_emf_V_s_per_rad":           # refused with one motor constant
             continue
         data["drives"] = [{"bearer": "B1", "rail": "A",
-                           key: DESIGNS["repoint"]["drive"][key]}]
+                           key: DESIGNS["repoint"]["drive"].get(key, 0.5)}]   # (a cable's)
         parse_design(data)
 
 

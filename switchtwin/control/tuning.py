@@ -96,7 +96,7 @@ def tune_cascade(design: Design, targets: TuningTargets) -> CascadeGains:
     inertia = p.rotor_inertia + (p.cam_inertia + effective_rail_mass(design) * radius**2) \
         / p.gear_ratio**2
     current_kp = p.inductance * targets.current_bandwidth
-    current_ki = p.resistance * targets.current_bandwidth
+    current_ki = p.circuit_resistance * targets.current_bandwidth   # a supply cable's too
     speed_kp = inertia * targets.speed_bandwidth / p.torque_constant
     speed_ki = speed_kp * targets.speed_bandwidth / targets.speed_zero_ratio
     position_kp = p.gear_ratio * targets.position_bandwidth

@@ -12,8 +12,9 @@ faded in over ``smoothing``, never pulling):
     f_y = -s F(p, p'),    p' = s v_y.
 
 An **obstruction** (an object of thickness t between the blade and the stock rail at a
-contact node) moves that node's face by t towards the open side: y_s - s t.  The gap at
-the toe's node is what detection and the lock gauges measure.
+contact node) moves the face the node meets by t towards the open side: y_s - s t.  The
+gap to the stock rail itself, s (y_s - y), at the toe's node is what detection and the
+lock gauges measure.
 """
 
 from __future__ import annotations
@@ -60,14 +61,17 @@ def dissipation(stiffness, damping, eps, side, face, y, vy):
 @dataclass(frozen=True)
 class StockRailContact:
     """One contact node's law: stiffness k [N/m], damping c [N s/m], smoothing eps [m]
-    (the C1 onset), side s (+1 or -1: where the stock rail is, see the module docstring)
-    and face y_s [m] (the blade's lateral displacement where it touches)."""
+    (the C1 onset), side s (+1 or -1: where the stock rail is, see the module docstring),
+    face y_s [m] (the blade's lateral displacement where it touches the stock rail) and
+    the thickness of an obstruction against that face [m] (0: none); the contact acts at
+    :attr:`contact_face`."""
 
     stiffness: float
     damping: float
     smoothing: float
     side: float
     face: float
+    obstruction: float = 0.0
 
     def __post_init__(self) -> None:
         require_positive("stock_rail.stiffness", self.stiffness, "N/m")
@@ -76,14 +80,22 @@ class StockRailContact:
         if self.side not in (1.0, -1.0):
             raise InputError("stock_rail.side", self.side, "+1 or -1")
         require_finite("stock_rail.face", self.face)
+        require_nonnegative("stock_rail.obstruction", self.obstruction, "m")
+
+    @property
+    def contact_face(self) -> float:
+        """Where the rail's node meets what it bears on [m]: the stock rail's face, or an
+        obstruction's, moved by its thickness towards the open side."""
+        return self.face - self.side * self.obstruction
 
     def obstructed(self, thickness: float) -> StockRailContact:
         """This contact with an obstruction of ``thickness`` [m] against its face."""
         from dataclasses import replace
 
         require_positive("obstruction.thickness", thickness, "m")
-        return replace(self, face=self.face - self.side * thickness)
+        return replace(self, obstruction=thickness)
 
     def parameters(self) -> tuple[float, ...]:
-        """The connector's parameter row (columns :data:`K_` ... :data:`FACE_`)."""
-        return self.stiffness, self.damping, self.smoothing, self.side, self.face
+        """The connector's parameter row (columns :data:`K_` ... :data:`FACE_`: the face
+        the contact acts at, :attr:`contact_face`)."""
+        return self.stiffness, self.damping, self.smoothing, self.side, self.contact_face

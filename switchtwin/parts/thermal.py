@@ -6,8 +6,8 @@ ambient through one thermal resistance R_th [K/W]:
     C_th dT/dt = R i^2 - (T - T_ambient) / R_th
 
 with ``i`` the current that flows (through an unpowered drive's shorted terminals or its
-freewheel diode too) and R the armature resistance the circuit uses (drifted where a
-fault drifts it).  Its time constant is R_th C_th; a current held at I heats it towards
+freewheel diode too) and R the winding's own resistance (drifted where a fault drifts
+it; a supply cable in the circuit heats the cable, not the winding).  Its time constant is R_th C_th; a current held at I heats it towards
 T_ambient + R_th R I^2.  Temperatures are in degrees Celsius (their differences in K).
 
 A powered drive's winding above its trip temperature opens the drive (a state event,
