@@ -140,7 +140,7 @@ def test_bad_stock_rail_input_names_the_field(edit, field) -> None:
     assert error.value.field == field
 
 
-def test_compiled_equations_carry_the_contacts() -> None:
+def test_compiled_equations_and_jacobian_carry_the_contacts() -> None:
     from switchtwin.system import SwitchSystem
     from tests.numpy_switch import numpy_rhs
     from tests.test_fast import build_controller, forward
@@ -150,14 +150,30 @@ def test_compiled_equations_carry_the_contacts() -> None:
     rng = np.random.default_rng(3)
     x0, mode = system.equilibrium(), system.initial_mode()
     lay = system.layout
+    engaged = 0
     for _ in range(3):
         x = x0.copy()
         for r in range(len(lay.rail_q)):               # rail A pressed into its stock rail
             q, v = lay.rail_q[r], lay.rail_v[r]
-            x[q] += rng.normal(scale=3e-4, size=q.stop - q.start)
-            x[v] += rng.normal(scale=3e-3, size=v.stop - v.start)
+            x[q] += rng.normal(scale=1e-3, size=q.stop - q.start)
+            x[v] += rng.normal(scale=1e-2, size=v.stop - v.start)
         truth = numpy_rhs(system, 1.1, x, mode)
         assert np.abs(system.rhs(1.1, x, mode) - truth).max() <= 1e-9 * np.abs(truth).max() + 1e-9
+        # the analytic Jacobian against differences, with rail A pressed into its stock rail
+        outputs = system.outputs(np.array([1.1]), x[None, :], np.zeros(1, dtype=np.int64),
+                                 [mode])["stock_rails"]
+        engaged += int((outputs["stock_rail_force"][0] != 0.0).any())
+        jac = system.jacobian(1.1, x, mode)
+        for column in [*range(lay.rail_q[0].start, lay.rail_q[0].stop),
+                       *range(lay.rail_v[0].start, lay.rail_v[0].start + 6)]:
+            step = 1e-7 * max(1.0, abs(x[column]))
+            up, down = x.copy(), x.copy()
+            up[column] += step
+            down[column] -= step
+            difference = (system.rhs(1.1, up, mode) - system.rhs(1.1, down, mode)) / (2 * step)
+            scale = np.abs(difference).max() + 1e-9
+            assert np.abs(jac[:, column] - difference).max() <= 1e-4 * scale, column
+    assert engaged >= 1
 
 
 @pytest.fixture(scope="module")
