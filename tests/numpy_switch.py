@@ -321,3 +321,17 @@ def linear_drive_matrices(p) -> tuple[NDArray, NDArray, NDArray]:
     return A, B, E
 
 
+
+
+def assert_jacobian_matches_differences(system, t, x, mode, columns) -> None:
+    """The switch's analytic Jacobian at ``x`` against central differences of its
+    right-hand side, column by column (each to 1e-4 of the column's largest entry)."""
+    jac = system.jacobian(t, x, mode)
+    for column in columns:
+        step = 1e-7 * max(1.0, abs(x[column]))
+        up, down = x.copy(), x.copy()
+        up[column] += step
+        down[column] -= step
+        difference = (system.rhs(t, up, mode) - system.rhs(t, down, mode)) / (2 * step)
+        scale = np.abs(difference).max() + 1e-9
+        assert np.abs(jac[:, column] - difference).max() <= 1e-4 * scale, column

@@ -142,7 +142,7 @@ def test_bad_stock_rail_input_names_the_field(edit, field) -> None:
 
 def test_compiled_equations_and_jacobian_carry_the_contacts() -> None:
     from switchtwin.system import SwitchSystem
-    from tests.numpy_switch import numpy_rhs
+    from tests.numpy_switch import assert_jacobian_matches_differences, numpy_rhs
     from tests.test_fast import build_controller, forward
 
     design = parse_design(with_stock_rails(5.0))
@@ -163,16 +163,9 @@ def test_compiled_equations_and_jacobian_carry_the_contacts() -> None:
         outputs = system.outputs(np.array([1.1]), x[None, :], np.zeros(1, dtype=np.int64),
                                  [mode])["stock_rails"]
         engaged += int((outputs["stock_rail_force"][0] != 0.0).any())
-        jac = system.jacobian(1.1, x, mode)
-        for column in [*range(lay.rail_q[0].start, lay.rail_q[0].stop),
-                       *range(lay.rail_v[0].start, lay.rail_v[0].start + 6)]:
-            step = 1e-7 * max(1.0, abs(x[column]))
-            up, down = x.copy(), x.copy()
-            up[column] += step
-            down[column] -= step
-            difference = (system.rhs(1.1, up, mode) - system.rhs(1.1, down, mode)) / (2 * step)
-            scale = np.abs(difference).max() + 1e-9
-            assert np.abs(jac[:, column] - difference).max() <= 1e-4 * scale, column
+        assert_jacobian_matches_differences(
+            system, 1.1, x, mode, [*range(lay.rail_q[0].start, lay.rail_q[0].stop),
+                                  *range(lay.rail_v[0].start, lay.rail_v[0].start + 6)])
     assert engaged >= 1
 
 

@@ -149,7 +149,7 @@ def barred_system():
 
 
 def test_compiled_equations_and_jacobian_carry_the_bar(barred_system) -> None:
-    from tests.numpy_switch import numpy_rhs
+    from tests.numpy_switch import assert_jacobian_matches_differences, numpy_rhs
 
     system = barred_system
     rng = np.random.default_rng(7)
@@ -174,16 +174,9 @@ def test_compiled_equations_and_jacobian_carry_the_bar(barred_system) -> None:
         truth = numpy_rhs(system, 1.2, x, mode)
         compiled = system.rhs(1.2, x, mode)
         assert np.abs(compiled - truth).max() <= 1e-9 * np.abs(truth).max() + 1e-9
-        jac = system.jacobian(1.2, x, mode)
-        for column in [*range(lay.rail_q[0].start, lay.rail_q[0].stop),
-                       *range(lay.rail_v[1].start, lay.rail_v[1].start + 6)]:
-            step = 1e-7 * max(1.0, abs(x[column]))
-            up, down = x.copy(), x.copy()
-            up[column] += step
-            down[column] -= step
-            difference = (system.rhs(1.2, up, mode) - system.rhs(1.2, down, mode)) / (2 * step)
-            scale = np.abs(difference).max() + 1e-9
-            assert np.abs(jac[:, column] - difference).max() <= 1e-4 * scale, column
+        assert_jacobian_matches_differences(
+            system, 1.2, x, mode, [*range(lay.rail_q[0].start, lay.rail_q[0].stop),
+                                  *range(lay.rail_v[1].start, lay.rail_v[1].start + 6)])
     assert engaged >= 2                          # the play-limited bar took load
 
 
