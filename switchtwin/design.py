@@ -1134,16 +1134,8 @@ def _supports(entries: Any, law: SupportLaw | None, rails: tuple[RailSpec, ...],
         position_field = table.field("position_mm")
         position = table.number("position_mm") * MM
         for rail in on:
-            probe = probes[rail]
-            node = probe.node_at(position, field=position_field)
-            taken = [b.name for b in bearers if rail in b.rails
-                     and probe.node_at(b.position) == node]
-            taken += [s.name for s in sites if rail in s.rails
-                      and probe.node_at(s.position) == node]
-            if taken:
-                raise InputError(position_field, table.data["position_mm"],
-                                 f"a node of rail {rail} that no bearer or support is on "
-                                 f"({taken[0]} is)")
+            _free_node(probes[rail], rail, position, position_field, table.data["position_mm"],
+                       (*bearers, *sites))
         exact = float(probes[on[0]].positions[probes[on[0]].node_at(position)])
         own = law
         if "friction_coefficient" in table.data:
@@ -1151,6 +1143,20 @@ def _supports(entries: Any, law: SupportLaw | None, rails: tuple[RailSpec, ...],
         table.finish()
         sites.append(SupportSite(name, exact, tuple(on), own))
     return tuple(sites)
+
+
+def _free_node(probe: ClampedRail, rail: str, position: float, field: str, value: Any,
+               sites: tuple) -> int:
+    """The node of rail ``rail`` (its FE rail ``probe``) at ``position`` [m], where none
+    of ``sites`` (bearers, supports, bars, contacts: a name, a position, rails) is; else
+    an error naming ``field`` with the file's ``value``."""
+    node = probe.node_at(position, field=field)
+    taken = [site.name for site in sites
+             if rail in site.rails and probe.node_at(site.position) == node]
+    if taken:
+        raise InputError(field, value, f"a node of rail {rail} that no other site (bearer, "
+                         f"support, stretcher bar, stock-rail contact) is on ({taken[0]} is)")
+    return node
 
 
 def _stretcher_bars(entries: Any, rails: tuple[RailSpec, ...], bearers: tuple[Bearer, ...],
@@ -1190,14 +1196,8 @@ def _stretcher_bars(entries: Any, rails: tuple[RailSpec, ...], bearers: tuple[Be
         position_field = table.field("position_mm")
         position = table.number("position_mm") * MM
         for rail in pair:
-            probe = probes[rail]
-            node = probe.node_at(position, field=position_field)
-            taken = [site.name for site in (*bearers, *supports, *bars)
-                     if rail in site.rails and probe.node_at(site.position) == node]
-            if taken:
-                raise InputError(position_field, table.data["position_mm"],
-                                 f"a node of rail {rail} that no bearer, support or "
-                                 f"stretcher bar is on ({taken[0]} is)")
+            _free_node(probes[rail], rail, position, position_field, table.data["position_mm"],
+                       (*bearers, *supports, *bars))
         law = StretcherBarLaw(
             stiffness=table.positive("stiffness_kN_per_mm", "kN/mm") * 1e3 * N_PER_MM,
             damping=table.nonnegative("damping_N_s_per_mm", "N s/mm") * N_PER_MM,
@@ -1275,13 +1275,8 @@ def _stock_rail_contacts(top: Table, rails: tuple[RailSpec, ...], others: tuple
         probe = probes[rail]
         for k, position_mm in enumerate(positions):
             position = require_finite(f"{field}[{k}]", position_mm) * MM
-            node = probe.node_at(position, field=f"{field}[{k}]")
-            here = [site.name for site in (*others, *sites) if rail in site.rails
-                    and probe.node_at(site.position) == node]
-            if here:
-                raise InputError(f"{field}[{k}]", position_mm,
-                                 f"a node of rail {rail} that nothing else is on "
-                                 f"({here[0]} is)")
+            node = _free_node(probe, rail, position, f"{field}[{k}]", position_mm,
+                              (*others, *sites))
             name = f"{prefix}{k + 1}"
             if name in taken:
                 raise InputError(entry_table.field("name"), prefix,

@@ -19,7 +19,7 @@ lock gauges measure.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from numba import njit
 
@@ -90,8 +90,6 @@ class StockRailContact:
 
     def obstructed(self, thickness: float) -> StockRailContact:
         """This contact with an obstruction of ``thickness`` [m] against its face."""
-        from dataclasses import replace
-
         require_positive("obstruction.thickness", thickness, "m")
         return replace(self, obstruction=thickness)
 
