@@ -96,8 +96,8 @@ def instrumented(kernel):
         out.extend(after)
     text = "\n".join(out)
     text = text.replace("@njit(cache=True, error_model=\"numpy\")\n", "")
-    text = text.replace("guard_after, guard_scratch, event):",
-                        "guard_after, guard_scratch, event, tm):\n    tick = cycles()", 1)
+    text = text.replace("guard_after, guard_scratch, event, transition_step):",
+                        "guard_after, guard_scratch, event, transition_step, tm):\n    tick = cycles()", 1)
     missing = [start for start, occurrence, _, _ in MARKS
                if seen.get(start, 0) < max(occurrence, 1)]
     if missing:
