@@ -140,11 +140,14 @@ class Assembly:
                  *design.cam_radii(spec), design.cam_clearance)
             for spec in design.drives)
         self.connectors: list[Connector] = []
-        law = design.contact
         for d, unit in enumerate(self.units):
+            # Each drive's crank pin on its rail node: a cam's in its hopper (the design's
+            # contact law), or a point machine's on its drive rod (which lifts nothing).
+            rod = design.bearer(unit.bearer).mechanism == "drive-rod"
+            law = design.drive_rod if rod else design.contact
             row = [0.0] * N_CONNECTOR_PARAMETERS
             row[CAM_AY], row[CAM_AZ] = unit.cam_lateral_radius, unit.cam_vertical_radius
-            row[CAM_CLEARANCE] = unit.cam_clearance
+            row[CAM_CLEARANCE] = 0.0 if rod else unit.cam_clearance
             row[LAW_:LAW_ + len(law.parameters())] = law.parameters()
             self.connectors.append(Connector(law.name, f"{unit.name} pin",
                                              (port_of[(unit.rail, unit.bearer)],), d,
@@ -177,6 +180,12 @@ class Assembly:
                 "stretcher-bar", f"{bar.name} {first}-{second}",
                 (port_of[(first, bar.name)], port_of[(second, bar.name)]), -1,
                 _row(bar.law.parameters())))
+        for site in design.back_drives:
+            (rail,) = site.rails
+            self.connectors.append(Connector(
+                "back-drive", f"{site.name} {rail}",
+                (port_of[(rail, site.driving)], port_of[(rail, site.name)]), -1,
+                _row(site.law.parameters())))
         self.rail_index = rail_index
         self.port_of = port_of
         self.cascade_gains = cascade_gains
@@ -195,7 +204,8 @@ class Assembly:
         sites = ([b for b in design.bearers if spec.name in b.rails]
                  + [s for s in design.supports if spec.name in s.rails]
                  + [s for s in design.stretcher_bars if spec.name in s.rails]
-                 + [s for s in design.stock_rail_contacts if spec.name in s.rails])
+                 + [s for s in design.stock_rail_contacts if spec.name in s.rails]
+                 + [s for s in design.back_drives if spec.name in s.rails])
         key = (spec.rail, tuple(site.position for site in sites), self.rail_basis,
                design.model.low_modes)
         if key not in built:

@@ -17,8 +17,10 @@ from typing import Any
 
 import numpy as np
 
+from switchtwin.parts.back_drive import BackDriveLaw
 from switchtwin.parts.deck import DeckSupport
 from switchtwin.parts.drive import DriveParameters
+from switchtwin.parts.drive_rod import DriveRodLaw
 from switchtwin.parts.hopper import HopperLink
 from switchtwin.parts.hopper_walls import HopperWalls
 from switchtwin.parts.paper_contact import PaperLaw
@@ -160,11 +162,14 @@ class RailSpec:
 
 @dataclass(frozen=True)
 class Bearer:
-    """An actuator bearer: name, position x [m] from the clamp, cam radius r [m]
+    """A drive point: name, position x [m] from the clamp, cam radius r [m]
     (lift r, and throw 2 r unless the design fits its cams' lateral semi-axes to the rail:
     :meth:`Design.cam_radii`), the clearance its lift must
     exceed [m], the rails it acts on, whether it has a deck under each rail node and a
-    hopper linking its rails' nodes."""
+    hopper linking its rails' nodes, and its ``mechanism`` (:data:`MECHANISMS`): a REPOINT
+    actuator bearer's cams, each pin in its hopper ("cam"), or a point machine's crank of
+    radius r and its drive rod on the rail's node ("drive-rod": stroke 2 r, no lift, deck
+    or hopper; :mod:`switchtwin.parts.drive_rod`)."""
 
     name: str
     position: float
@@ -173,6 +178,15 @@ class Bearer:
     rails: tuple[str, ...] = ("A", "B")
     deck: bool = True
     hopper: bool = True
+    mechanism: str = "cam"
+
+
+#: How a bearer's drives act on the rails (:class:`Bearer`).
+MECHANISMS = ("cam", "drive-rod")
+#: The keys of a [[bearers]] entry, by its mechanism.
+BEARER_KEYS = {"cam": ("name", "rails", "position_mm", "cam_radius_mm",
+                       "required_clearance_mm", "deck", "hopper", "mechanism"),
+               "drive-rod": ("name", "rails", "position_mm", "mechanism", "crank_radius_mm")}
 
 
 @dataclass(frozen=True)
@@ -206,6 +220,24 @@ class StretcherBarSite:
 
 #: Most stretcher bars a design may have.
 MAX_STRETCHER_BARS = 16
+
+
+@dataclass(frozen=True)
+class BackDriveSite:
+    """A back drive on one rail: name (e.g. "BD1"), position x [m] from the heel (a node
+    of the rail where no other site is), the rail (a 1-tuple), the drive-rod bearer whose
+    node drives it (``driving``) and its law
+    (:class:`switchtwin.parts.back_drive.BackDriveLaw`)."""
+
+    name: str
+    position: float
+    rails: tuple[str]
+    driving: str
+    law: BackDriveLaw
+
+
+#: Most back drives a design may have.
+MAX_BACK_DRIVES = 8
 
 
 @dataclass(frozen=True)
@@ -304,9 +336,9 @@ class Design:
     cam_clearance: float
     drive: DriveParameters
     brake: bool
-    contact: HopperWalls | PinInSlot | PaperLaw
-    deck: DeckSupport
-    hopper: HopperLink
+    contact: HopperWalls | PinInSlot | PaperLaw | None
+    deck: DeckSupport | None
+    hopper: HopperLink | None
     model: ModelOptions
     controllers: dict[str, ControllerDesign]
     default_controller: str
@@ -320,6 +352,8 @@ class Design:
     supports: tuple[SupportSite, ...] = ()
     stretcher_bars: tuple[StretcherBarSite, ...] = ()
     stock_rail_contacts: tuple[StockRailSite, ...] = ()
+    drive_rod: DriveRodLaw | None = None
+    back_drives: tuple[BackDriveSite, ...] = ()
 
     def __post_init__(self) -> None:
         if not self.rails:
@@ -366,8 +400,13 @@ class Design:
     def cam_radii(self, drive: DriveSpec | str) -> tuple[float, float]:
         """A drive's cam radii (lateral, vertical) [m]: its own where its [[drives]] entry
         gives them (the vertical defaults to its lateral), else the bearer's cam radius,
-        the lateral one fitted to the rail's lateral shape when ``cam_fit`` is "lateral"."""
+        the lateral one fitted to the rail's lateral shape when ``cam_fit`` is "lateral"; a
+        drive-rod bearer's crank lifts nothing (vertical 0)."""
         spec = drive if isinstance(drive, DriveSpec) else self.drive_spec(drive)
+        if self.bearer(spec.bearer).mechanism == "drive-rod":     # a crank: no lift
+            lateral = (self.bearer(spec.bearer).cam_radius if spec.cam_lateral_radius is None
+                       else spec.cam_lateral_radius)
+            return lateral, 0.0
         if spec.cam_lateral_radius is not None:
             lateral = spec.cam_lateral_radius
             vertical = lateral if spec.cam_vertical_radius is None else spec.cam_vertical_radius
@@ -629,7 +668,9 @@ def _bearers(entries: Any, rails: tuple[RailSpec, ...],
     names = [spec.name for spec in rails]
     bearers: list[Bearer] = []
     for index, entry in enumerate(entries):
-        table = Table(entry, f"bearers[{index}]")
+        # (the keys a bearer knows follow its mechanism: a cam's typo is offered cam keys)
+        kind = entry.get("mechanism", "cam") if isinstance(entry, dict) else "cam"
+        table = Table(entry, f"bearers[{index}]", known=BEARER_KEYS.get(kind))
         name = _name(table, "name", {b.name for b in bearers}, "bearer")
         on = names
         if "rails" in table.data:
@@ -649,15 +690,29 @@ def _bearers(entries: Any, rails: tuple[RailSpec, ...],
                                  f"a node of rail {rail} not used by another bearer")
             nodes[rail] = node
         exact = float(probes[on[0]].positions[nodes[on[0]]])
-        radius = table.positive("cam_radius_mm", "mm") * MM
-        clearance = table.nonnegative("required_clearance_mm", "mm") * MM
-        deck = table.boolean("deck") if "deck" in table.data else True
-        hopper = table.boolean("hopper") if "hopper" in table.data else len(on) > 1
-        if hopper and len(on) < 2:
-            raise InputError(table.field("hopper"), True,
-                             "false for a bearer on one rail (a hopper links two rails)")
+        mechanism = table.choice("mechanism", MECHANISMS) if "mechanism" in table.data else "cam"
+        if mechanism == "drive-rod":
+            # A point machine's crank: its stroke is twice its radius, it lifts nothing,
+            # and its rod is pinned to the rail's node (no deck, no hopper).
+            radius = table.positive("crank_radius_mm", "mm") * MM
+            for key in ("cam_radius_mm", "required_clearance_mm", "deck", "hopper"):
+                if key in table.data:
+                    raise InputError(table.field(key), table.data[key],
+                                     'absent on a drive-rod bearer (mechanism = "drive-rod": '
+                                     'a crank of crank_radius_mm and its rod, no cam, lift, '
+                                     'deck or hopper)')
+            clearance, deck, hopper = 0.0, False, False
+        else:
+            radius = table.positive("cam_radius_mm", "mm") * MM
+            clearance = table.nonnegative("required_clearance_mm", "mm") * MM
+            deck = table.boolean("deck") if "deck" in table.data else True
+            hopper = table.boolean("hopper") if "hopper" in table.data else len(on) > 1
+            if hopper and len(on) < 2:
+                raise InputError(table.field("hopper"), True,
+                                 "false for a bearer on one rail (a hopper links two rails)")
         table.finish()
-        bearers.append(Bearer(name, exact, radius, clearance, tuple(on), deck, hopper))
+        bearers.append(Bearer(name, exact, radius, clearance, tuple(on), deck, hopper,
+                              mechanism))
     return tuple(bearers)
 
 
@@ -763,6 +818,9 @@ def _drives(entries: Any, bearers: tuple[Bearer, ...], shared: DriveParameters,
         drives = tuple(specs)
     for index, spec in enumerate(drives):
         bearer = next(b for b in bearers if b.name == spec.bearer)
+        if bearer.mechanism != "cam":
+            replace(shared, **dict(spec.overrides))      # checks the combination
+            continue
         lateral = bearer.cam_radius if spec.cam_lateral_radius is None else spec.cam_lateral_radius
         vertical = lateral if spec.cam_vertical_radius is None else spec.cam_vertical_radius
         if cam_clearance >= vertical:
@@ -930,6 +988,12 @@ def _sampling(table: Table, required_rate: bool) -> tuple[bool, float, Sampling 
     return True, 0.0, sampling
 
 
+#: Kinds of ``[control.NAME]``: the cascaded PI loops, or a point machine's
+#: direct-on-line contactor (the supply in the commanded direction until the drive's
+#: end-of-stroke limit switch cuts it: :class:`~switchtwin.control.cascade.CascadeGains`).
+CONTROLLER_KINDS = ("cascade", "direct-on-line")
+
+
 def _controllers(table: Table, drive: DriveParameters
                  ) -> tuple[dict[str, ControllerDesign], str]:
     use = table.take("use")
@@ -938,7 +1002,13 @@ def _controllers(table: Table, drive: DriveParameters
     for name in [key for key in table.data
                  if key not in ("use", "sampling_rate_Hz", *SAMPLING_KEYS)]:
         entry = table.table(name)
+        kind = entry.choice("kind", CONTROLLER_KINDS) if "kind" in entry.data else "cascade"
         duration = entry.positive("command_duration_s", "s")
+        if kind == "direct-on-line":
+            entry.finish()
+            controllers[name] = ControllerDesign(name, CascadeGains.contactor(drive.gear_ratio),
+                                                 duration)
+            continue
         own, own_rate, own_sampling = _sampling(entry, required_rate=False)
         values = {}
         for attribute, key, unit in _GAIN_KEYS:
@@ -977,7 +1047,7 @@ DESIGN_KEYS: dict[str, tuple[str, ...]] = {
     "": ("name", "rail", "rails", "bearers", "cam", "drive", "supply", "drives", "end_stops",
          "protection", "contact", "deck", "hopper", "support", "supports",
          "stretcher_bars", "stock_rail", "stock_rail_contacts", "obstructions", "model",
-         "control"),
+         "control", "drive_rod", "back_drives"),
     "rail": _RAIL_KEYS,
     "rail.damping": ("model", "ratio", "ratios", "ratio_first_lateral", "ratio_first_vertical"),
     "rail.segments[]": _SEGMENT_KEYS,
@@ -987,8 +1057,10 @@ DESIGN_KEYS: dict[str, tuple[str, ...]] = {
     "rails[].heel": _HEEL_KEYS,
     "rails[].damping": ("model", "ratio", "ratios", "ratio_first_lateral",
                         "ratio_first_vertical"),
-    "bearers[]": ("name", "rails", "position_mm", "cam_radius_mm", "required_clearance_mm",
-                  "deck", "hopper"),
+    "bearers[]": tuple(dict.fromkeys(key for keys in BEARER_KEYS.values() for key in keys)),
+    "drive_rod": ("stiffness_kN_per_mm", "damping_N_s_per_mm", "play_mm", "smoothing_mm"),
+    "back_drives[]": ("name", "rail", "from", "position_mm", "ratio", "adjustment_mm",
+                      "stiffness_kN_per_mm", "damping_N_s_per_mm", "play_mm", "smoothing_mm"),
     "cam": ("clearance_mm", "fit"),
     "drive": ("motor_constants", "brake", *_DRIVE_KEYS),
     "supply": ("voltage_V", "cable_length_m", "cable_cross_section_mm2",
@@ -1018,7 +1090,7 @@ DESIGN_KEYS: dict[str, tuple[str, ...]] = {
     "obstructions[]": ("rail", "position_mm", "thickness_mm"),
     "model": ("rail_basis", "low_modes"),
     "control": ("use", "sampling_rate_Hz", *SAMPLING_KEYS),
-    "control.*": ("command_duration_s", "speed_feedforward", "sampling_rate_Hz", *SAMPLING_KEYS,
+    "control.*": ("kind", "command_duration_s", "speed_feedforward", "sampling_rate_Hz", *SAMPLING_KEYS,
                   *(key for _, key, _ in _GAIN_KEYS)),
 }
 
@@ -1035,23 +1107,35 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
     rail = _rail(top.table("rail"))
     rails = _rails(top.take("rails") if "rails" in top.data else None, rail, rail_data)
     bearers = _bearers(top.take("bearers"), rails, _rail_field(data))
-    cam = top.table("cam")
-    cam_clearance = cam.nonnegative("clearance_mm", "mm") * MM
-    cam_fit = cam.choice("fit", CAM_FITS)
-    cam.finish()
+    cams = any(b.mechanism == "cam" for b in bearers)
+    # (REPOINT's tables are needed where a bearer has cams, decks or hoppers; a design of
+    # drive rods alone may leave them out: a design that gives them has them checked)
+    cam_clearance, cam_fit = 0.0, "none"
+    if cams or "cam" in top.data:
+        cam = top.table("cam")
+        cam_clearance = cam.nonnegative("clearance_mm", "mm") * MM
+        cam_fit = cam.choice("fit", CAM_FITS)
+        cam.finish()
     drive, brake, motor_constants = _drive(top.table("drive"), top.table("supply"))
     drive_entries = top.take("drives") if "drives" in top.data else None
     drive = _stops_and_protection(top, drive)
-    contact = _contact(top.table("contact"))
-    deck_table = top.table("deck")
-    deck = DeckSupport(deck_table.positive("stiffness_N_per_mm", "N/mm") * N_PER_MM,
-                       deck_table.nonnegative("damping_N_s_per_mm", "N s/mm") * N_PER_MM,
-                       deck_table.positive("smoothing_mm", "mm") * MM)
-    deck_table.finish()
-    hopper_table = top.table("hopper")
-    hopper = HopperLink(hopper_table.positive("stiffness_N_per_mm", "N/mm") * N_PER_MM,
-                        hopper_table.nonnegative("damping_N_s_per_mm", "N s/mm") * N_PER_MM)
-    hopper_table.finish()
+    contact = (_contact(top.table("contact")) if cams or "contact" in top.data else None)
+    deck = hopper = None
+    if any(b.deck for b in bearers) or "deck" in top.data:
+        deck_table = top.table("deck")
+        deck = DeckSupport(deck_table.positive("stiffness_N_per_mm", "N/mm") * N_PER_MM,
+                           deck_table.nonnegative("damping_N_s_per_mm", "N s/mm") * N_PER_MM,
+                           deck_table.positive("smoothing_mm", "mm") * MM)
+        deck_table.finish()
+    if any(b.hopper for b in bearers) or "hopper" in top.data:
+        hopper_table = top.table("hopper")
+        hopper = HopperLink(hopper_table.positive("stiffness_N_per_mm", "N/mm") * N_PER_MM,
+                            hopper_table.nonnegative("damping_N_s_per_mm", "N s/mm")
+                            * N_PER_MM)
+        hopper_table.finish()
+    rod = (_drive_rod(top.table("drive_rod"))
+           if any(b.mechanism == "drive-rod" for b in bearers) or "drive_rod" in top.data
+           else None)
     # (a [[supports]] list needs its [support] law: a missing one, or a misspelt one, is
     # reported by the table as any required key is)
     law = (_support_law(top.table("support"))
@@ -1060,7 +1144,9 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
                          rails, bearers)
     bars = _stretcher_bars(top.take("stretcher_bars") if "stretcher_bars" in top.data
                            else None, rails, bearers, supports)
-    contacts = _stock_rail_contacts(top, rails, (*bearers, *supports, *bars))
+    back_drives = _back_drives(top.take("back_drives") if "back_drives" in top.data else None,
+                               rails, bearers, (*bearers, *supports, *bars))
+    contacts = _stock_rail_contacts(top, rails, (*bearers, *supports, *bars, *back_drives))
     model_table = top.table("model")
     basis = model_table.choice("rail_basis", RAIL_BASES)
     low_modes = require_int_range(model_table.field("low_modes"), model_table.take("low_modes"),
@@ -1069,16 +1155,20 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
     controllers, default_controller = _controllers(top.table("control"), drive)
     top.finish()
     for index, bearer in enumerate(bearers):
-        if cam_clearance >= bearer.cam_radius:
+        if bearer.mechanism == "cam" and cam_clearance >= bearer.cam_radius:
             raise InputError("cam.clearance_mm", cam_clearance / MM,
                              f"smaller than every cam radius (bearers[{index}] has "
                              f"{bearer.cam_radius / MM:g} mm)")
     drives = _drives(drive_entries, bearers, drive, cam_clearance, motor_constants)
+    if any(c.gains.direct_on_line for c in controllers.values()) and cams:
+        raise InputError("control", "direct-on-line", 'a design whose bearers are all '
+                         'mechanism = "drive-rod" (a contactor drives a point machine, not '
+                         'a cam that must follow its command)')
     shape, flexibility = lateral_statics(rails, bearers) if cam_fit == "lateral" else ((), ())
     return Design(name, rail, bearers, cam_clearance, drive, brake, contact, deck, hopper,
                   ModelOptions(basis, low_modes), controllers, default_controller, source,
                   rails, drives, motor_constants, cam_fit, shape, flexibility, supports, bars,
-                  contacts)
+                  contacts, rod, back_drives)
 
 
 def _support_law(table: Table) -> SupportLaw:
@@ -1209,6 +1299,72 @@ def _stretcher_bars(entries: Any, rails: tuple[RailSpec, ...], bearers: tuple[Be
     return tuple(bars)
 
 
+def _drive_rod(table: Table) -> DriveRodLaw:
+    """``[drive_rod]``: the drive rods of the drive-rod bearers, ``stiffness_kN_per_mm``
+    (the rod and its pins, axial), ``damping_N_s_per_mm``, ``play_mm`` (its pins' total
+    free travel, 0: none) and ``smoothing_mm`` (its onsets)."""
+    law = DriveRodLaw(
+        stiffness=table.positive("stiffness_kN_per_mm", "kN/mm") * 1e3 * N_PER_MM,
+        damping=table.nonnegative("damping_N_s_per_mm", "N s/mm") * N_PER_MM,
+        play=table.nonnegative("play_mm", "mm") * MM,
+        smoothing=table.positive("smoothing_mm", "mm") * MM)
+    table.finish()
+    return law
+
+
+def _back_drives(entries: Any, rails: tuple[RailSpec, ...], bearers: tuple[Bearer, ...],
+                 others: tuple) -> tuple[BackDriveSite, ...]:
+    """The [[back_drives]] list: each on a ``rail``, driven ``from`` a drive-rod bearer on
+    that rail, at its own ``position_mm`` (a node of the rail where no other site is),
+    ``ratio`` (its stroke over the drive point's, in (0, 2]), ``adjustment_mm`` (its
+    adjustment error: its target offset at its point), ``stiffness_kN_per_mm`` (its
+    linkage's), ``damping_N_s_per_mm``, ``play_mm`` (its joints' total), ``smoothing_mm``,
+    optionally ``name`` (default BD1, BD2, ...)."""
+    if entries is None:
+        return ()
+    if not isinstance(entries, list) or not 1 <= len(entries) <= MAX_BACK_DRIVES:
+        raise InputError("back_drives", entries,
+                         f"a list of 1 to {MAX_BACK_DRIVES} [[back_drives]] tables")
+    names = [spec.name for spec in rails]
+    probes = {spec.name: spec.rail.build() for spec in rails}
+    taken = {site.name for site in others}
+    drives: list[BackDriveSite] = []
+    for index, entry in enumerate(entries):
+        table = Table(entry, f"back_drives[{index}]")
+        name = (_name(table, "name", taken | {d.name for d in drives},
+                      "back drive or other site")
+                if "name" in table.data else f"BD{index + 1}")
+        if name in taken | {d.name for d in drives}:
+            raise InputError(table.field("name"), "<missing>",
+                             f"given: the default {name} is another site's name")
+        rail = table.take("rail")
+        if rail not in names:
+            raise InputError(table.field("rail"), rail, f"a rail name, one of {names}")
+        driving = table.take("from")
+        points = [b.name for b in bearers if b.mechanism == "drive-rod" and rail in b.rails]
+        if driving not in points:
+            raise InputError(table.field("from"), driving,
+                             f"a drive-rod bearer on rail {rail}, one of {points}")
+        position_field = table.field("position_mm")
+        position = table.number("position_mm") * MM
+        _free_node(probes[rail], rail, position, position_field, table.data["position_mm"],
+                   (*others, *drives))
+        law = BackDriveLaw(
+            ratio=table.positive("ratio", ""),
+            adjustment=(table.number("adjustment_mm") * MM if "adjustment_mm" in table.data
+                        else 0.0),
+            stiffness=table.positive("stiffness_kN_per_mm", "kN/mm") * 1e3 * N_PER_MM,
+            damping=table.nonnegative("damping_N_s_per_mm", "N s/mm") * N_PER_MM,
+            play=table.nonnegative("play_mm", "mm") * MM,
+            smoothing=table.positive("smoothing_mm", "mm") * MM)
+        if law.ratio > 2.0:
+            raise InputError(table.field("ratio"), law.ratio, "a stroke ratio in (0, 2]")
+        table.finish()
+        exact = float(probes[rail].positions[probes[rail].node_at(position)])
+        drives.append(BackDriveSite(name, exact, (rail,), driving, law))
+    return tuple(drives)
+
+
 def _stock_rail_contacts(top: Table, rails: tuple[RailSpec, ...], others: tuple
                          ) -> tuple[StockRailSite, ...]:
     """``[stock_rail]`` (the contact law: stiffness_N_per_mm, damping_N_s_per_mm,
@@ -1337,8 +1493,8 @@ def _stops_and_protection(top: Table, drive: DriveParameters) -> DriveParameters
 
     [end_stops]  margin_deg (beyond 0 and 180 deg), stiffness_Nm_per_rad,
                  damping_Nm_s_per_rad, smoothing_deg
-    [protection] limit_switch_margin_deg (beyond 0 and 180 deg; "none" or false: no limit
-                 switches), trip_current_A, trip_time_s, diode_voltage_V, stall_current_A,
+    [protection] limit_switch_margin_deg (beyond 0 and 180 deg, or inside them where
+                 negative; false: no limit switches), trip_current_A, trip_time_s, diode_voltage_V, stall_current_A,
                  stall_time_s (a stall time-out), thermal_resistance_K_per_W,
                  thermal_capacity_J_per_K (0: no thermal model), ambient_temperature_C,
                  trip_temperature_C (the winding's thermal model and trip)
@@ -1363,7 +1519,14 @@ def _stops_and_protection(top: Table, drive: DriveParameters) -> DriveParameters
                 table.take("limit_switch_margin_deg")
                 values.update(limit_low=-math.inf, limit_high=math.inf)
             else:
-                margin = math.radians(table.positive("limit_switch_margin_deg", "deg"))
+                # (negative: inside the travel, a point machine's end-of-stroke cut-off)
+                margin_deg = table.number("limit_switch_margin_deg")
+                if not -90.0 < margin_deg <= 90.0 or margin_deg == 0.0:
+                    raise InputError(table.field("limit_switch_margin_deg"), margin_deg,
+                                     "a margin in (-90, 90] deg, not 0: > 0 beyond the travel "
+                                     "(a REPOINT cam's), < 0 inside it (a point machine's "
+                                     "end-of-stroke cut-off)")
+                margin = math.radians(margin_deg)
                 values.update(limit_low=-margin, limit_high=math.pi + margin)
         if "trip_current_A" in table.data:
             values["trip_current"] = table.positive("trip_current_A", "A")

@@ -79,8 +79,8 @@ from numpy.typing import NDArray
 
 from switchtwin import equations as eq
 from switchtwin.errors import InputError
-from switchtwin.parts import (cam, deck, end_stop, hopper, hopper_walls, stock_rail,
-                              stretcher_bar, support)
+from switchtwin.parts import (back_drive, cam, deck, drive_rod, end_stop, hopper, hopper_walls,
+                              stock_rail, stretcher_bar, support)
 from switchtwin.parts import drive as drive_part
 from switchtwin.parts.drive import (BC_, BM_, CGH_, DIODE_FORWARD, DIODE_REVERSE, JC_, J_, KB_,
                                     KGH_,
@@ -122,7 +122,7 @@ N_CON_POWERS = 5
 #: Connector kinds whose law has an elastic potential (the others' net work is booked as
 #: non-conservative).
 CONSERVATIVE_KINDS = (eq.HOPPER_WALLS, eq.DECK, eq.HOPPER, eq.SUPPORT, eq.STRETCHER_BAR,
-                      eq.STOCK_RAIL)
+                      eq.STOCK_RAIL, eq.DRIVE_ROD, eq.BACK_DRIVE)
 #: Per rail: powers [W] (work of the port forces on it, modal damping) ...
 R_PORT_WORK, R_DAMPING = range(2)
 #: ... and stored energies [J].
@@ -166,6 +166,15 @@ def connector_storage(c, x, sw, work, mode):
                                         par[stretcher_bar.EPS_], stretch),
                 stretcher_bar.dissipation(par[stretcher_bar.C_], par[stretcher_bar.PLAY_],
                                           par[stretcher_bar.EPS_], stretch, rate), 0.0, 0.0)
+    if kind == eq.BACK_DRIVE:
+        p1 = sw.con_port[c, 1]
+        ratio = par[back_drive.RATIO_]
+        stretch = back_drive.stretch(ratio, par[back_drive.ADJUST_], y, work.port_u[2 * p1])
+        rate = work.port_v[2 * p1] - ratio * vy
+        return (stretcher_bar.potential(par[back_drive.K_], par[back_drive.PLAY_],
+                                        par[back_drive.EPS_], stretch),
+                stretcher_bar.dissipation(par[back_drive.C_], par[back_drive.PLAY_],
+                                          par[back_drive.EPS_], stretch, rate), 0.0, 0.0)
     if kind == eq.HOPPER:
         p1 = sw.con_port[c, 1]
         potential, dissipated = 0.0, 0.0
@@ -181,9 +190,16 @@ def connector_storage(c, x, sw, work, mode):
                                      par[eq.CAM_CLEARANCE])
     lateral = work.con_out[c, 0] * jy * omega
     vertical = work.con_out[c, 1] * jz * omega
+    k = eq.LAW_
+    if kind == eq.DRIVE_ROD:               # the stretcher bar's law on the rod's stretch
+        stretch, rate = py - y, jy * omega - vy
+        return (stretcher_bar.potential(par[k + drive_rod.K_], par[k + drive_rod.PLAY_],
+                                        par[k + drive_rod.EPS_], stretch),
+                stretcher_bar.dissipation(par[k + drive_rod.C_], par[k + drive_rod.PLAY_],
+                                          par[k + drive_rod.EPS_], stretch, rate),
+                lateral, vertical)
     if kind != eq.HOPPER_WALLS:
         return 0.0, 0.0, lateral, vertical
-    k = eq.LAW_
     offset, penetration = py - y, pz - z
     offset_rate, penetration_rate = jy * omega - vy, jz * omega - vz
     potential = hopper_walls.potential(par[k], par[k + 2], par[k + 4], par[k + 5], par[k + 6],

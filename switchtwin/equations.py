@@ -37,11 +37,13 @@ from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-from switchtwin.control.cascade import cascade
-from switchtwin.control.command import sigmoid_command
+from switchtwin.control.cascade import DOL_, cascade, contactor_voltage
+from switchtwin.control.command import move_direction, sigmoid_command
 from switchtwin.parts import (
+    back_drive,
     cam,
     deck,
+    drive_rod,
     hopper,
     hopper_walls,
     paper_contact,
@@ -85,15 +87,24 @@ from switchtwin.parts.drive import (
 )
 
 #: Connector kinds and the parameters each row of ``con_par`` holds.
-PIN_IN_SLOT, PAPER_PIN, DECK, HOPPER, HOPPER_WALLS, SUPPORT, STRETCHER_BAR, STOCK_RAIL = (
-    range(8))
+(PIN_IN_SLOT, PAPER_PIN, DECK, HOPPER, HOPPER_WALLS, SUPPORT, STRETCHER_BAR, STOCK_RAIL,
+ DRIVE_ROD, BACK_DRIVE) = range(10)
 CONNECTOR_KINDS = {"pin-in-slot": PIN_IN_SLOT, "paper": PAPER_PIN, "deck": DECK,
                    "hopper": HOPPER, "hopper-walls": HOPPER_WALLS, "support": SUPPORT,
-                   "stretcher-bar": STRETCHER_BAR, "stock-rail": STOCK_RAIL}
+                   "stretcher-bar": STRETCHER_BAR, "stock-rail": STOCK_RAIL,
+                   "drive-rod": DRIVE_ROD, "back-drive": BACK_DRIVE}
 #: A pin connector's row: cam profile (lateral radius, vertical radius, clearance [m]),
 #: then its law's parameters.
 CAM_AY, CAM_AZ, CAM_CLEARANCE, LAW_ = range(4)
 N_CONNECTOR_PARAMETERS = 16
+
+
+@njit(cache=True, inline="always")
+def is_pin(kind):
+    """Whether a connector of ``kind`` is a drive's crank pin on a rail node (a cam's pin in
+    its hopper under one of the contact laws, or a point machine's drive rod)."""
+    return (kind == PIN_IN_SLOT or kind == PAPER_PIN or kind == HOPPER_WALLS
+            or kind == DRIVE_ROD)
 #: Local states of a drive unit: the drive's five, then its cascade's three integrators.
 UNIT_STATES = ("current", "motor_angle", "motor_speed", "cam_angle", "cam_speed",
                "position_integral", "speed_integral", "current_integral")
@@ -292,6 +303,10 @@ def _pin(kind, con_par, c, y, z, vy, vz, theta, omega):
                                  con_par[c, k + 6], con_par[c, k + 7], con_par[c, k + 8],
                                  con_par[c, k + 9], offset, penetration, offset_rate,
                                  penetration_rate)
+    elif kind == DRIVE_ROD:
+        law = drive_rod.force(con_par[c, k + drive_rod.K_], con_par[c, k + drive_rod.C_],
+                              con_par[c, k + drive_rod.PLAY_], con_par[c, k + drive_rod.EPS_],
+                              offset, offset_rate)
     elif kind == PIN_IN_SLOT:
         law = pin_in_slot.force(con_par[c, k], con_par[c, k + 1], con_par[c, k + 2],
                                 con_par[c, k + 3], con_par[c, k + 4], con_par[c, k + 5],
@@ -335,7 +350,7 @@ def evaluate_connector(c, x, con_kind, con_port, con_drive, con_par, unit_state,
     p0 = con_port[c, 0]
     y, z = port_u[2 * p0], port_u[2 * p0 + 1]
     vy, vz = port_v[2 * p0], port_v[2 * p0 + 1]
-    if kind == PIN_IN_SLOT or kind == PAPER_PIN or kind == HOPPER_WALLS:
+    if is_pin(kind):
         d = con_drive[c]
         theta, omega = x[unit_state[d, U_TC]], x[unit_state[d, U_WC]]
         v = _pin(kind, con_par, c, y, z, vy, vz, theta, omega)
@@ -382,6 +397,18 @@ def evaluate_connector(c, x, con_kind, con_port, con_drive, con_par, unit_state,
             jac[c, 0, 0], jac[c, 0, 4], jac[c, 0, 2], jac[c, 0, 6] = -k, k, -damping, damping
             jac[c, 2, 0], jac[c, 2, 4], jac[c, 2, 2], jac[c, 2, 6] = k, -k, damping, -damping
         return f, 0.0, -f, 0.0, 0.0
+    if kind == BACK_DRIVE:              # from the drive point's node to its own, along y
+        f_a, f_b, k, damping = back_drive.force(
+            con_par[c, back_drive.K_], con_par[c, back_drive.C_], con_par[c, back_drive.PLAY_],
+            con_par[c, back_drive.EPS_], con_par[c, back_drive.RATIO_],
+            con_par[c, back_drive.ADJUST_], y, port_u[2 * p1], vy, port_v[2 * p1])
+        if want_jac:
+            ratio = con_par[c, back_drive.RATIO_]
+            jac[c, 0, 0], jac[c, 0, 4] = -ratio * ratio * k, ratio * k
+            jac[c, 0, 2], jac[c, 0, 6] = -ratio * ratio * damping, ratio * damping
+            jac[c, 2, 0], jac[c, 2, 4] = ratio * k, -k
+            jac[c, 2, 2], jac[c, 2, 6] = ratio * damping, -damping
+        return f_a, 0.0, f_b, 0.0, 0.0
     # HOPPER between two ports.
     fy, ky, cy = hopper.force(con_par[c, 0], con_par[c, 1], port_u[2 * p1] - port_u[2 * p0],
                               port_v[2 * p1] - port_v[2 * p0])
@@ -497,7 +524,7 @@ def unit_rates(t, d, s, load_torque, sw_cascade, drive_par, gain_par, mode, drif
     where the drive has a thermal model); with ``jd >= 0``, their Jacobian by (s, T_L)
     into ``jac[jd, jd]`` (8, 9; the winding's temperature is outside it, a watch that
     does not act back).  Returns the applied voltage [V].  ``command`` is (angle [rad],
-    rate [rad/s]).  (The packed switch's arrays are passed one by one: this runs in the
+    rate [rad/s], move direction) of :func:`unit_command`.  (The packed switch's arrays are passed one by one: this runs in the
     hot loop.)"""
     powered = mode[d, POWERED_] > 0.5
     brake = mode[d, BRAKE_] > 0.5
@@ -513,7 +540,14 @@ def unit_rates(t, d, s, load_torque, sw_cascade, drive_par, gain_par, mode, drif
     angle_reading = s[U_TC] if frozen != frozen else frozen
     current_reading = s[U_I] if powered else 0.0
     rate_p, rate_w, rate_i = 0.0, 0.0, 0.0
-    if sw_cascade and not external:
+    if sw_cascade and not external and gain_par[d, DOL_] > 0.5:
+        # A direct-on-line contactor: the supply in the commanded move's direction.
+        demand = contactor_voltage(gain_par, d, command[2])
+        if want_jac:
+            for i in range(5):
+                for j in range(6):
+                    gv[i, j] = 0.0
+    elif sw_cascade and not external:
         reference, reference_rate = command[0], command[1]
         if inputs[d, IN_COMMAND] == inputs[d, IN_COMMAND]:
             reference_rate = inputs[d, IN_COMMAND_RATE]
@@ -538,7 +572,7 @@ def unit_rates(t, d, s, load_torque, sw_cascade, drive_par, gain_par, mode, drif
                          mode[d, BLOCKED_] > 0.5)
     for i in range(5):
         rates[i] = v[i]
-    live = powered and sw_cascade and not external
+    live = powered and sw_cascade and not external and gain_par[d, DOL_] < 0.5
     rates[U_IP] = rate_p if live else 0.0
     rates[U_IW] = rate_w if live else 0.0
     rates[U_II] = rate_i if live else 0.0
@@ -705,11 +739,22 @@ def transitions(x, sw, mode, port_u, port_v, out):
                 con_par[c, stretcher_bar.PLAY_], con_par[c, stretcher_bar.EPS_],
                 port_u[2 * con_port[c, 1]] - y)
             out[row] = max(tension, compression)
-        elif kind == PIN_IN_SLOT or kind == PAPER_PIN or kind == HOPPER_WALLS:
+        elif kind == BACK_DRIVE:                        # past its play, either way
+            tension, compression = stretcher_bar.depths(
+                con_par[c, back_drive.PLAY_], con_par[c, back_drive.EPS_],
+                back_drive.stretch(con_par[c, back_drive.RATIO_], con_par[c, back_drive.ADJUST_],
+                                   y, port_u[2 * con_port[c, 1]]))
+            out[row] = max(tension, compression)
+        elif is_pin(kind):
             d = con_drive[c]
             py, pz = cam.crank(x[unit_state[d, U_TC]], con_par[c, CAM_AY], con_par[c, CAM_AZ],
                                con_par[c, CAM_CLEARANCE])[:2]
-            if kind == HOPPER_WALLS:
+            if kind == DRIVE_ROD:                       # the rod past its play
+                tension, compression = stretcher_bar.depths(
+                    con_par[c, LAW_ + drive_rod.PLAY_], con_par[c, LAW_ + drive_rod.EPS_],
+                    py - y)
+                out[row] = max(tension, compression)
+            elif kind == HOPPER_WALLS:
                 k = LAW_
                 floor, right, left = hopper_walls.depths(
                     con_par[c, k + 4], con_par[c, k + 5], con_par[c, k + 6],
@@ -781,8 +826,10 @@ def first_event(sw, mode, drifts, t, before, after, span, y0, y1, f0, f1, scratc
 
 @njit(cache=True, error_model="numpy", inline="always")
 def unit_command(t, steps, command_par):
-    """The command profile at ``t``: (angle [rad], rate [rad/s])."""
-    return sigmoid_command(t, steps, command_par[0], command_par[1])
+    """The command profile at ``t``: (angle [rad], rate [rad/s], the direction of the last
+    commanded move: +1, -1 or 0, which a direct-on-line contactor switches to)."""
+    angle, rate = sigmoid_command(t, steps, command_par[0], command_par[1])
+    return angle, rate, move_direction(t, steps, command_par[1])
 
 
 # -- the whole switch -------------------------------------------------------------------------
@@ -1066,8 +1113,7 @@ def sample_outputs(times, states, segment, modes, drifts, inputs, sw, work, port
             for i in range(5):
                 con_out[row, c, i] = work_con_out[c, i]
             d = sw.con_drive[c]
-            if (con_kind[c] == PIN_IN_SLOT or con_kind[c] == PAPER_PIN
-                    or con_kind[c] == HOPPER_WALLS):
+            if is_pin(con_kind[c]):
                 pin = cam.crank(x[unit_state[d, U_TC]], sw.con_par[c, CAM_AY],
                                 sw.con_par[c, CAM_AZ], sw.con_par[c, CAM_CLEARANCE])
                 pins[row, c, 0], pins[row, c, 1] = pin[0], pin[1]

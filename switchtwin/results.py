@@ -15,6 +15,8 @@ unit and meaning in attributes and are indexed by labelled dimensions:
   and stretch;
 - ``stock_rail_contact`` ("SRA1", ...), for a design with stock rails: the gap at each
   contact node and the stock rail's force there;
+- ``back_drive`` ("BD1", ...), for a design with back drives: each linkage's force on
+  its driven node and its stretch;
 - ``profile_time`` and ``x``: rail deflection profiles at chosen times.
 
 A run's energy ledger (:mod:`switchtwin.energy`: supply, losses, changes of stored
@@ -85,6 +87,17 @@ STOCK_RAIL_SIGNALS = (
     ("stock_rail_force", "N", "lateral force of the stock rail (or of an obstruction against "
      "it) on the switch rail, +y"),
 )
+#: (variable, unit, description) of each per-back-drive signal.
+BACK_DRIVE_SIGNALS = (
+    ("back_drive_force", "N", "+y force of the back drive on its driven node (its driving "
+     "node gets ratio times the opposite)"),
+    ("back_drive_stretch", "m", "y of the driven node minus (ratio times the driving node's "
+     "y plus the adjustment error)"),
+)
+#: The dimensions of links a design may have, each with its signals (time, dimension).
+LINK_SIGNALS = {"stretcher_bar": STRETCHER_BAR_SIGNALS,
+                "stock_rail_contact": STOCK_RAIL_SIGNALS,
+                "back_drive": BACK_DRIVE_SIGNALS}
 HOPPER_SIGNALS = (
     ("hopper_stretch_lateral", "m", "y of rail B's node minus rail A's at the bearer"),
     ("hopper_stretch_vertical", "m", "z of rail B's node minus rail A's at the bearer"),
@@ -214,15 +227,22 @@ class Result:
         """The stretcher bars' names (none for a design without)."""
         return self._optional_labels("stretcher_bar")
 
+    @property
+    def back_drives(self) -> list[str]:
+        """The back drives' names (none for a design without)."""
+        return self._optional_labels("back_drive")
+
     def signal(self, name: str, drive: str | None = None, bearer: str | None = None,
                rail: str | None = None, support: str | None = None,
                stretcher_bar: str | None = None,
-               stock_rail_contact: str | None = None) -> NDArray:
+               stock_rail_contact: str | None = None,
+               back_drive: str | None = None) -> NDArray:
         """One signal as a NumPy array, picked by drive, bearer, rail, support, stretcher
-        bar and stock-rail contact."""
+        bar, stock-rail contact and back drive."""
         selection: dict[str, int] = {}
         picked = (("drive", drive), ("bearer", bearer), ("rail", rail), ("support", support),
-                  ("stretcher_bar", stretcher_bar), ("stock_rail_contact", stock_rail_contact))
+                  ("stretcher_bar", stretcher_bar), ("stock_rail_contact", stock_rail_contact),
+                  ("back_drive", back_drive))
         for dimension, label in picked:
             if label is not None:
                 labels = self._label_list(dimension)
@@ -367,14 +387,12 @@ def build_dataset(time: NDArray, drives: list[str], bearers: list[str],
                   per_bearer: dict[str, NDArray], attributes: dict[str, Any],
                   rails: list[str] | None = None, supports: list[str] | None = None,
                   per_support: dict[str, NDArray] | None = None,
-                  stretcher_bars: list[str] | None = None,
-                  per_bar: dict[str, NDArray] | None = None,
-                  stock_rail_contacts: list[str] | None = None,
-                  per_contact: dict[str, NDArray] | None = None) -> xr.Dataset:
+                  links: dict[str, tuple[list[str], dict[str, NDArray]]] | None = None
+                  ) -> xr.Dataset:
     """Assemble the labelled dataset from arrays shaped (time, drive), (time, rail,
-    bearer), (time, bearer), with sleeper supports (time, rail, support) and with
-    stretcher bars (time, stretcher_bar) and with stock-rail contacts (time,
-    stock_rail_contact)."""
+    bearer), (time, bearer), with sleeper supports (time, rail, support) and with links,
+    ``links``: {dimension of :data:`LINK_SIGNALS`: (labels, its signals (time, link))}
+    (stretcher bars, stock-rail contacts, back drives)."""
     variables = {}
     for name, unit, description in DRIVE_SIGNALS:
         variables[name] = xr.Variable(("time", "drive"), per_drive[name],
@@ -392,14 +410,11 @@ def build_dataset(time: NDArray, drives: list[str], bearers: list[str],
             variables[name] = xr.Variable(("time", "rail", "support"), per_support[name],
                                           {"units": unit, "long_name": description})
         coords["support"] = supports
-    if stretcher_bars:
-        for name, unit, description in STRETCHER_BAR_SIGNALS:
-            variables[name] = xr.Variable(("time", "stretcher_bar"), per_bar[name],
+    for dimension, (labels, values) in (links or {}).items():
+        if not labels:
+            continue
+        for name, unit, description in LINK_SIGNALS[dimension]:
+            variables[name] = xr.Variable(("time", dimension), values[name],
                                           {"units": unit, "long_name": description})
-        coords["stretcher_bar"] = stretcher_bars
-    if stock_rail_contacts:
-        for name, unit, description in STOCK_RAIL_SIGNALS:
-            variables[name] = xr.Variable(("time", "stock_rail_contact"), per_contact[name],
-                                          {"units": unit, "long_name": description})
-        coords["stock_rail_contact"] = stock_rail_contacts
+        coords[dimension] = labels
     return xr.Dataset(variables, coords=coords, attrs=attributes)

@@ -108,7 +108,7 @@ def simulate(design: Design, controller: Controller, duration: float,
                                    atol_scale=settings.atol_scale, jacobian=system.jacobian,
                                    watch=StateEvents(system))
     except SwitchtwinError as error:
-        if design.contact.name == "paper":
+        if design.contact is not None and design.contact.name == "paper":
             reason = ("with the paper's literal contact law the pin-hopper force switches on "
                       "and off discontinuously and chatters, so an error-controlled solver "
                       "cannot get past the first lift-off (MODEL.md section 3); use "
@@ -142,7 +142,7 @@ DEFERRED = ("voltage", "gearhead_torque", "load_torque", "friction_torque",
             "hopper_force_lateral", "hopper_force_vertical", "support_lateral",
             "support_vertical", "support_force_lateral", "support_force_vertical",
             "support_friction", "stretcher_bar_force", "stretcher_bar_stretch",
-            "stock_rail_gap", "stock_rail_force")
+            "stock_rail_gap", "stock_rail_force", "back_drive_force", "back_drive_stretch")
 
 
 def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[float] = (),
@@ -261,12 +261,10 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
         if system.support_names:
             arrays.update({name: (("time", "rail", "support"), values)
                            for name, values in outputs["supports"].items()})
-        if system.stretcher_bar_names:
-            arrays.update({name: (("time", "stretcher_bar"), values)
-                           for name, values in outputs["stretcher_bars"].items()})
-        if system.stock_rail_names:
-            arrays.update({name: (("time", "stock_rail_contact"), values)
-                           for name, values in outputs["stock_rails"].items()})
+        for dimension, names in links.items():
+            if names:
+                arrays.update({name: (("time", dimension), values)
+                               for name, values in outputs[dimension].items()})
         if rows is None:
             held["arrays"] = arrays
         return arrays
@@ -277,7 +275,8 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
         "rail_basis": system.rail_basis,
         "rail_modes": int(sum(body.modal.n_modes for body in system.assembly.bodies)
                           // len(system.assembly.bodies)),
-        "contact_law": design.contact.name, "brake": int(design.brake),
+        "contact_law": design.contact.name if design.contact is not None else "none",
+        "brake": int(design.brake),
         "motor_constants": design.motor_constants,
         "faults": "; ".join(f.describe() for f in faults) or "none",
         "segments": "; ".join(f"{s.label} [{s.start:g}, {s.end:g}] s"
@@ -288,22 +287,24 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
     }
     drives, bearers = list(system.drive_names), list(system.bearer_names)
     rails, supports = list(system.rail_names), list(system.support_names)
-    bars = list(system.stretcher_bar_names)
-    contacts = list(system.stock_rail_names)
+    links = {"stretcher_bar": list(system.stretcher_bar_names),
+             "stock_rail_contact": list(system.stock_rail_names),
+             "back_drive": list(system.back_drive_names)}
 
     def build(attrs: dict) -> xr.Dataset:
         arrays = {**{name: (dims, values() if callable(values) else values)
                      for name, (dims, values) in eager.items()}, **deferred()}
         groups: dict[tuple[str, ...], dict[str, NDArray]] = {
             ("time", "drive"): {}, ("time", "rail", "bearer"): {}, ("time", "bearer"): {},
-            ("time", "rail", "support"): {}, ("time", "stretcher_bar"): {},
-            ("time", "stock_rail_contact"): {}}
+            ("time", "rail", "support"): {},
+            **{("time", dimension): {} for dimension in links}}
         for name, (dims, values) in arrays.items():
             groups[dims][name] = values
-        per_drive, per_node, per_bearer, per_support, per_bar, per_contact = groups.values()
+        per_drive, per_node, per_bearer, per_support = list(groups.values())[:4]
         dataset = build_dataset(trajectory.time, drives, bearers, per_drive, per_node,
-                                per_bearer, attrs, rails, supports, per_support, bars, per_bar,
-                                contacts, per_contact)
+                                per_bearer, attrs, rails, supports, per_support,
+                                {dimension: (names, groups[("time", dimension)])
+                                 for dimension, names in links.items()})
         if profile_times:
             dataset = dataset.merge(_profiles(system, trajectory, profile_times))
         return dataset
@@ -311,10 +312,7 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
     labels = {"drive": drives, "bearer": bearers, "rail": rails}
     if supports:
         labels["support"] = supports
-    if bars:
-        labels["stretcher_bar"] = bars
-    if contacts:
-        labels["stock_rail_contact"] = contacts
+    labels.update({dimension: names for dimension, names in links.items() if names})
     result = Result.from_arrays(trajectory.time, labels, eager, attributes, build,
                                 deferred=(DEFERRED, deferred))
     energy: dict[str, Callable] = {}

@@ -266,6 +266,7 @@ class SwitchSystem:
         self.support_names = tuple(site.name for site in design.supports)
         self.stretcher_bar_names = tuple(bar.name for bar in design.stretcher_bars)
         self.stock_rail_names = tuple(site.name for site in design.stock_rail_contacts)
+        self.back_drive_names = tuple(site.name for site in design.back_drives)
         self.layout = StateLayout(tuple(assembly.rail_q), tuple(assembly.rail_v),
                                   assembly.unit_state, assembly.controller,
                                   assembly.n_states, tuple(assembly.state_names()))
@@ -515,8 +516,9 @@ class SwitchSystem:
                 modes: list[DriveMode], inputs: list[NDArray] | None = None) -> dict:
         """Everything a run's samples show, compiled: {"interaction": Interaction,
         "voltage", "friction_torque", "gearhead_torque", "load_torque": (n, n_drives),
-        "supports": the sleeper supports' signals (n, rails, supports) by name,
-        "stretcher_bars": the stretcher bars' (n, bars) by name}.
+        "supports": the sleeper supports' signals (n, rails, supports) by name, and per
+        link dimension ("stretcher_bar", "stock_rail_contact", "back_drive") its signals
+        (n, links) by name}.
         ``segment`` gives each sample's index into ``modes`` (and ``inputs``)."""
         sw = self.packed
         n, n_units = states.shape[0], self.layout.n_drives
@@ -606,9 +608,20 @@ class SwitchSystem:
         stock_rails = {
             "stock_rail_gap": side * (face - port_u[:, [2 * sw.con_port[c, 0] for c in contacts]]),
             "stock_rail_force": con_out[:, contacts, 0]}
+        # Back drives (n, back drives): the force on the driven node and the stretch.
+        links = [c for c, con in enumerate(self.assembly.connectors)
+                 if con.kind == "back-drive"]
+        ratio = np.array([site.law.ratio for site in self.design.back_drives])
+        adjustment = np.array([site.law.adjustment for site in self.design.back_drives])
+        back_drives = {
+            "back_drive_force": con_out[:, links, 2],
+            "back_drive_stretch": (port_u[:, [2 * sw.con_port[c, 1] for c in links]]
+                                   - ratio * port_u[:, [2 * sw.con_port[c, 0] for c in links]]
+                                   - adjustment)}
         return {"interaction": interaction, "voltage": voltage, "friction_torque": friction,
                 "gearhead_torque": gearhead, "load_torque": torque, "supports": supports,
-                "stretcher_bars": stretcher_bars, "stock_rails": stock_rails}
+                "stretcher_bar": stretcher_bars, "stock_rail_contact": stock_rails,
+                "back_drive": back_drives}
 
     def node_motion(self, states: NDArray) -> tuple[NDArray, NDArray]:
         """Lateral and vertical displacement [m] of each rail at each bearer (n, rails,

@@ -89,7 +89,31 @@ def paper(par, offset, penetration, offset_rate, penetration_rate):
     return 0.0, 0.0
 
 
-LAWS = {"hopper-walls": hopper_walls, "pin-in-slot": pin_in_slot, "paper": paper}
+
+
+def stretcher(k, c, play, eps, s, rate):
+    """A stretcher bar's force on its first node at stretch s: k (|s| - p/2) beyond the play
+    p/2 each way, with a C1 onset of length eps centred on |s| = p/2 (a quadratic
+    k d^2 / (2 eps) in the depth d = |s| - p/2 + eps/2), plus c s' times the engaged share
+    min(d/eps, 1).  The drive rod and the back drive use it too."""
+    f = 0.0
+    for sign in (1.0, -1.0):
+        d = sign * s - 0.5 * play + 0.5 * eps
+        if d > 0.0:
+            spring = d * d / (2 * eps) if d < eps else d - 0.5 * eps
+            f += sign * k * spring + c * rate * min(d / eps, 1.0)
+    return f
+
+
+def drive_rod(par, offset, penetration, offset_rate, penetration_rate):
+    """A point machine's rod on its node: the stretcher bar's law on the crank pin's
+    lateral offset from the node; nothing vertically."""
+    k, c, play, eps = par[:4]
+    return stretcher(k, c, play, eps, offset, offset_rate), 0.0
+
+
+LAWS = {"hopper-walls": hopper_walls, "pin-in-slot": pin_in_slot, "paper": paper,
+        "drive-rod": drive_rod}
 
 
 def command(t, steps, duration, initial):
@@ -174,19 +198,20 @@ def numpy_rhs(system: SwitchSystem, t: float, x: np.ndarray, mode: DriveMode) ->
             force[2 * p0] += -side * unilateral(side * (u[2 * p0] - face), side * v[2 * p0],
                                                 k, c, eps)
         elif con.kind == "stretcher-bar":
-            # Along y only: k (|s| - p/2) beyond the play p/2 each way, with a C1 onset
-            # of length eps centred on |s| = p/2 (a quadratic k d^2 / (2 eps) in the depth
-            # d = |s| - p/2 + eps/2), plus c s' times the engaged share min(d/eps, 1).
+            # Along y only (:func:`stretcher`).
             p1 = con.ports[1]
             k, c, play, eps = con.parameters[:4]
-            s, rate = u[2 * p1] - u[2 * p0], v[2 * p1] - v[2 * p0]
-            f = 0.0
-            for sign in (1.0, -1.0):
-                d = sign * s - 0.5 * play + 0.5 * eps
-                if d > 0.0:
-                    spring = d * d / (2 * eps) if d < eps else d - 0.5 * eps
-                    f += sign * k * spring + c * rate * min(d / eps, 1.0)
+            f = stretcher(k, c, play, eps, u[2 * p1] - u[2 * p0], v[2 * p1] - v[2 * p0])
             force[2 * p0] += f
+            force[2 * p1] -= f
+        elif con.kind == "back-drive":
+            # From node a to node b along y: the stretcher law on s = y_b - (rho y_a + e);
+            # -f on b and, by virtual work, rho f on a.
+            p1 = con.ports[1]
+            k, c, play, eps, ratio, adjustment = con.parameters[:6]
+            f = stretcher(k, c, play, eps, u[2 * p1] - ratio * u[2 * p0] - adjustment,
+                          v[2 * p1] - ratio * v[2 * p0])
+            force[2 * p0] += ratio * f
             force[2 * p1] -= f
         else:                                        # hopper
             p1 = con.ports[1]
@@ -233,12 +258,20 @@ def numpy_rhs(system: SwitchSystem, t: float, x: np.ndarray, mode: DriveMode) ->
         resistance += p.cable_resistance        # the supply cable, in series (no drift)
         reading = theta_c if np.isnan(mode.frozen_angle[d]) else mode.frozen_angle[d]
         current = i if powered else 0.0
-        reference, rate_p = pi(angle_cmd - reading, int_p, g.position_kp, g.position_ki,
-                               g.speed_limit, g.gear_ratio * rate_cmd if g.feedforward else 0.0)
-        current_ref, rate_w = pi(reference - omega_m, int_w, g.speed_kp, g.speed_ki,
-                                 g.current_limit)
-        demand, rate_i = pi(current_ref - current, int_i, g.current_kp, g.current_ki,
-                            cascade.supply_voltage)
+        if g.direct_on_line:     # a contactor: the supply in the last step's direction
+            level, direction = cascade.command.initial, 0.0
+            for moment, target in cascade.command.steps:
+                if t >= moment:
+                    direction, level = float(np.sign(target - level)), target
+            demand, rate_p, rate_w, rate_i = direction * cascade.supply_voltage, 0.0, 0.0, 0.0
+        else:
+            reference, rate_p = pi(angle_cmd - reading, int_p, g.position_kp, g.position_ki,
+                                   g.speed_limit,
+                                   g.gear_ratio * rate_cmd if g.feedforward else 0.0)
+            current_ref, rate_w = pi(reference - omega_m, int_w, g.speed_kp, g.speed_ki,
+                                     g.current_limit)
+            demand, rate_i = pi(current_ref - current, int_i, g.current_kp, g.current_ki,
+                                cascade.supply_voltage)
         voltage = np.clip(demand, -p.supply_voltage, p.supply_voltage) if powered else 0.0
         # The gearhead: its spring and its structural damping, C_GH = 2 zeta sqrt(K J_eq),
         # J_eq the cam against the rotor through it.

@@ -130,7 +130,11 @@ def test_protection_values_are_checked() -> None:
     from switchtwin.errors import InputError
 
     with pytest.raises(InputError, match="limit_low"):
-        dataclasses.replace(DRIVE, limit_low=0.1)
+        dataclasses.replace(DRIVE, limit_low=2.0)          # beyond mid-travel
+    with pytest.raises(InputError, match="stop_low"):
+        dataclasses.replace(DRIVE, stop_low=0.1)           # a stop inside the travel
+    # a point machine's end-of-stroke cut-off, 5 deg before each end of its travel
+    dataclasses.replace(DRIVE, limit_low=0.087, limit_high=3.054)
     with pytest.raises(InputError, match="trip_current"):
         dataclasses.replace(DRIVE, trip_current=0.0)
 

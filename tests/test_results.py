@@ -112,9 +112,10 @@ def test_deferred_signals_are_made_on_first_use_and_agree_sample_by_sample() -> 
         assert value == pytest.approx(result.signal(name, drive="B2M1")[index],
                                       rel=1e-12, abs=1e-12)
     # now kept: every deferred signal of this design (the bundled one has no stretcher
-    # bars nor stock rails, whose signals a run has only where its design does)
-    from switchtwin.results import STOCK_RAIL_SIGNALS, STRETCHER_BAR_SIGNALS
-    absent = {name for name, _, _ in (*STRETCHER_BAR_SIGNALS, *STOCK_RAIL_SIGNALS)}
+    # bars, stock rails nor back drives, whose signals a run has only where its design
+    # does)
+    from switchtwin.results import LINK_SIGNALS
+    absent = {name for signals in LINK_SIGNALS.values() for name, _, _ in signals}
     assert set(DEFERRED) - absent <= set(result._arrays)
     assert not absent & set(result._arrays)
     assert result.array("deck_force").shape == (result.time.size, 2, 3)

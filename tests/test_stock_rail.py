@@ -161,7 +161,7 @@ def test_compiled_equations_and_jacobian_carry_the_contacts() -> None:
         assert np.abs(system.rhs(1.1, x, mode) - truth).max() <= 1e-9 * np.abs(truth).max() + 1e-9
         # the analytic Jacobian against differences, with rail A pressed into its stock rail
         outputs = system.outputs(np.array([1.1]), x[None, :], np.zeros(1, dtype=np.int64),
-                                 [mode])["stock_rails"]
+                                 [mode])["stock_rail_contact"]
         engaged += int((outputs["stock_rail_force"][0] != 0.0).any())
         assert_jacobian_matches_differences(
             system, 1.1, x, mode, [*range(lay.rail_q[0].start, lay.rail_q[0].stop),

@@ -169,7 +169,7 @@ def test_compiled_equations_and_jacobian_carry_the_bar(barred_system) -> None:
             x[q] += rng.normal(scale=2e-3, size=q.stop - q.start) * (1 if r == 0 else -1)
             x[v] += rng.normal(scale=2e-2, size=v.stop - v.start)
         outputs = system.outputs(np.array([1.2]), x[None, :], np.zeros(1, dtype=np.int64),
-                                 [mode])["stretcher_bars"]
+                                 [mode])["stretcher_bar"]
         engaged += int(np.abs(outputs["stretcher_bar_force"][0, 0]) > 0.0)
         truth = numpy_rhs(system, 1.2, x, mode)
         compiled = system.rhs(1.2, x, mode)

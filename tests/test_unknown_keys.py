@@ -142,8 +142,8 @@ def test_a_misspelt_required_key_is_not_reported_as_missing(tmp_path, capsys):
     assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
     assert capsys.readouterr().err.splitlines() == [
         "switchtwin: error: bearers[0].cam_raduis_mm: unknown key; did you mean "
-        "'cam_radius_mm'? (known keys here: cam_radius_mm, deck, hopper, name, position_mm, "
-        "rails, required_clearance_mm)"]
+        "'cam_radius_mm'? (known keys here: cam_radius_mm, deck, hopper, mechanism, name, "
+        "position_mm, rails, required_clearance_mm)"]
     assert not (tmp_path / "out").exists()                # nothing written for bad input
 
 

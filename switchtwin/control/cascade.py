@@ -46,6 +46,11 @@ class CascadeGains:
     of cam-angle error; speed_kp [A s/rad], speed_ki [A/rad]; current_kp
     [V/A], current_ki [V/(A s)]; speed_limit [rad/s] (motor), current_limit [A];
     gear_ratio n [-] for the speed feedforward n theta_cmd', used when ``feedforward``.
+
+    ``direct_on_line``: no loops at all, but the contactor of a point machine's motor: the
+    full supply voltage in the direction of the last commanded move, from the command's
+    step until the drive is cut (its end-of-stroke limit switch, a trip); its gains are
+    then all 0 (:meth:`contactor`), and the cascade's integrators stay at 0.
     """
 
     position_kp: float
@@ -58,8 +63,23 @@ class CascadeGains:
     current_limit: float
     gear_ratio: float = 1.0
     feedforward: bool = True
+    direct_on_line: bool = False
+
+    @classmethod
+    def contactor(cls, gear_ratio: float = 1.0) -> CascadeGains:
+        """A direct-on-line contactor's row (see the class docstring)."""
+        return cls(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, math.inf, math.inf, gear_ratio,
+                   feedforward=False, direct_on_line=True)
 
     def __post_init__(self) -> None:
+        if self.direct_on_line:
+            require_positive("control.gear_ratio", self.gear_ratio)
+            if any(getattr(self, name) != 0.0 for name in (
+                    "position_kp", "position_ki", "speed_kp", "speed_ki", "current_kp",
+                    "current_ki")) or self.feedforward:
+                raise InputError("control.direct_on_line", True,
+                                 "a contactor without gains or feedforward (all 0)")
+            return
         for name in ("gear_ratio", "position_kp", "speed_kp", "current_kp", "speed_limit",
                      "current_limit"):
             require_positive(f"control.{name}", getattr(self, name))
@@ -115,6 +135,11 @@ class CascadedPI:
         rates = np.empty((3, self.n_drives))
         own = np.empty(self.n_drives)
         jac = np.zeros((5, 6))
+        if self.gains.direct_on_line:
+            voltage[:] = contactor_voltage(gains, 0, self.command.direction(t))
+            rates[:] = 0.0
+            own[:] = 0.0
+            return LoopSignals(voltage, rates.ravel(), own)
         for d in range(self.n_drives):
             add, cut = 0.0, math.nan
             if self.opened == d:
@@ -386,15 +411,23 @@ class SampledCascade:
 #: Gains of one drive's cascade as the compiled law takes them.
 PACKED_GAINS = ("position_kp", "position_ki", "speed_kp", "speed_ki", "current_kp",
                 "current_ki", "speed_limit", "current_limit", "feedforward_gain",
-                "supply_voltage")
-(KPP_, KIP_, KPW_, KIW_, KPI_, KII_, WLIM_, ILIM_, FF_, VSUP_) = range(len(PACKED_GAINS))
+                "supply_voltage", "direct_on_line")
+(KPP_, KIP_, KPW_, KIW_, KPI_, KII_, WLIM_, ILIM_, FF_, VSUP_, DOL_) = range(len(PACKED_GAINS))
 
 
 def packed_gains(gains: CascadeGains, supply_voltage: float) -> tuple[float, ...]:
     """One drive's gains in the order of :data:`PACKED_GAINS`."""
     return (gains.position_kp, gains.position_ki, gains.speed_kp, gains.speed_ki,
             gains.current_kp, gains.current_ki, gains.speed_limit, gains.current_limit,
-            gains.gear_ratio if gains.feedforward else 0.0, supply_voltage)
+            gains.gear_ratio if gains.feedforward else 0.0, supply_voltage,
+            1.0 if gains.direct_on_line else 0.0)
+
+
+@njit(cache=True, error_model="numpy")
+def contactor_voltage(gains, row, direction):
+    """A direct-on-line contactor's voltage [V]: the supply (``gains[row, VSUP_]``) in the
+    commanded ``direction`` (+1, -1, 0)."""
+    return direction * gains[row, VSUP_]
 
 
 @njit(cache=True, error_model="numpy")

@@ -57,6 +57,13 @@ class SigmoidCommand:
                                   self.initial, which)
         return float(values[0]) if times.ndim == 0 else values.reshape(times.shape)
 
+    def direction(self, t: float) -> float:
+        """The direction of the move commanded last by ``t`` (+1, -1; 0 before the first
+        step, or for a step to where the command already is): what a direct-on-line
+        contactor switches the supply to (:func:`move_direction`)."""
+        steps = np.array(self.steps, dtype=float).reshape(-1, 2)
+        return float(move_direction(float(t), steps, self.initial))
+
     def target_at(self, t: float) -> float:
         """The commanded final angle of the step under way at ``t`` [rad]."""
         level = self.initial
@@ -81,6 +88,20 @@ def sigmoid_command(t, steps, duration, initial):
             rate += delta * 30.0 * s * s * (1.0 - s) ** 2 / duration
         level = steps[m, 1]
     return angle, rate
+
+
+@njit(cache=True, error_model="numpy")
+def move_direction(t, steps, initial):
+    """The sign of the last step taken by ``t`` [s] (its angle less the level before it):
+    +1, -1, or 0 before the first step (``steps``: (n, 2) of (time [s], angle [rad]))."""
+    level, direction = initial, 0.0
+    for m in range(steps.shape[0]):
+        if t < steps[m, 0]:
+            break
+        delta = steps[m, 1] - level
+        direction = 1.0 if delta > 0.0 else -1.0 if delta < 0.0 else 0.0
+        level = steps[m, 1]
+    return direction
 
 
 @njit(cache=True, error_model="numpy")

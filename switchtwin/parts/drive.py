@@ -107,7 +107,8 @@ class DriveParameters:
     stop_smoothing: overtravel over which a stop's contact sets in (C1) [rad]
     diode_voltage: forward voltage V_f of a freewheel diode [V]
     limit_low, limit_high: cam angles beyond which a limit switch cuts the drive [rad]
-        (-inf, inf: no limit switches)
+        (-inf, inf: no limit switches): beyond the travel [0, pi] on a REPOINT cam, inside
+        it on a point machine (its end-of-stroke cut-off)
     trip_current: over-current trip level [A] (inf: none)
     trip_time: how long the current must exceed it to trip [s]
     gearhead_damping_ratio: see above
@@ -186,10 +187,15 @@ class DriveParameters:
         if self.gearhead_damping_ratio > 1.0:
             raise InputError("drive.gearhead_damping_ratio", self.gearhead_damping_ratio,
                              "a damping ratio from 0 to 1")
-        for low, high in (("stop_low", "stop_high"), ("limit_low", "limit_high")):
-            if not getattr(self, low) < 0.0 < math.pi < getattr(self, high):
-                raise InputError(f"drive.{low}", (getattr(self, low), getattr(self, high)),
-                                 f"{low} < 0 and {high} > pi [rad]: beyond the cam's travel")
+        if not self.stop_low < 0.0 < math.pi < self.stop_high:
+            raise InputError("drive.stop_low", (self.stop_low, self.stop_high),
+                             "stop_low < 0 and stop_high > pi [rad]: beyond the cam's travel")
+        # (beyond the travel on a REPOINT cam; inside it on a point machine, whose
+        # end-of-stroke contacts cut the motor before its crank's dead centre)
+        if not self.limit_low < 0.5 * math.pi < self.limit_high:
+            raise InputError("drive.limit_low", (self.limit_low, self.limit_high),
+                             "limit_low < pi/2 < limit_high [rad]: one limit switch on "
+                             "each side of mid-travel")
 
     @property
     def circuit_resistance(self) -> float:
