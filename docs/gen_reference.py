@@ -961,7 +961,7 @@ def design_rows(text: str | None = None) -> dict[str, list[dict[str, str]]]:
             elif found is None:
                 row["allowed"] = "(not probed: no example has this table)"
             else:
-                row["allowed"] = "any value the probes tried (none refused at this field)"
+                row["allowed"] = "no probe refused when the file is read"
             values, row_notes = [], []
             for label, path in _instances(base, pattern):
                 table = _get(base, path)
@@ -1110,7 +1110,7 @@ def scenario_keys_page() -> str:
                 messages, unknown = _rejections(parse, document, path, True,
                                                 _kind(_get(document, path)))
                 allowed = ("; ".join(messages) if messages else
-                           "any value the probes tried (none refused at this field)")
+                           "no probe refused when the file is read")
             else:
                 allowed = "(not probed: no bundled scenario or example sets it)"
             unit = next((_unit_from_message(m) for m in allowed.split("; ")
@@ -1221,7 +1221,7 @@ def sweep_keys_page() -> str:
                     messages, _ = _rejections(parse, document, path, True,
                                               _kind(_get(document, path)))
                     allowed = ("; ".join(messages) if messages else
-                               "any value the probes tried (none refused at this field)")
+                               "no probe refused when the file is read")
                 else:
                     allowed = "(not probed: the examples do not set it)"
             out.append(f"| `{key}` | {_cell(allowed)} | "
@@ -1247,7 +1247,7 @@ def sweep_keys_page() -> str:
 
             messages, _ = _rejections(read, document, (table, key), True, _kind(value))
             allowed = ("; ".join(messages) if messages else
-                       "any value the probes tried (none refused at this field)")
+                       "no probe refused when the file is read")
             out.append(f"| `{key}` | `{_show(value)}` | {_cell(allowed)} |")
         out.append("")
     return "\n".join(out)
