@@ -1,4 +1,5 @@
-"""MkDocs hooks: add the reference pages that docs/gen_reference.py makes from the code."""
+"""MkDocs hooks: add the reference pages that docs/gen_reference.py makes from the code,
+and the figures the pages show that live outside docs/."""
 
 from __future__ import annotations
 
@@ -9,6 +10,9 @@ from pathlib import Path
 from mkdocs.structure.files import File
 
 HERE = Path(__file__).resolve().parent
+#: Files outside docs/ that pages show, by their path in the site (kept where they are
+#: made: a benchmark writes its own figure).
+OUTSIDE = {"speed_at_accuracy.png": HERE.parent / "benchmarks" / "speed_at_accuracy.png"}
 
 
 def _generator():
@@ -24,4 +28,6 @@ def on_files(files, config):
     """Each generated page joins the site's files (not written into docs/)."""
     for path, text in _generator().pages().items():
         files.append(File.generated(config, path, content=text))
+    for path, source in OUTSIDE.items():
+        files.append(File.generated(config, path, abs_src_path=str(source)))
     return files
