@@ -4,6 +4,8 @@
     python3 tasks.py run     make .venv if needed, install, run the main job
     python3 tasks.py test    make .venv if needed, install, run the test suite
     python3 tasks.py bench   make .venv if needed, install, run the benchmarks
+    python3 tasks.py docs    make .venv if needed, install, build the docs site strictly
+                             into site/ (mkdocs build --strict; open site/index.html)
 
 The virtual environment is rebuilt when pyproject.toml changes.  Extra
 arguments after the task go to the command (e.g. ``tasks.py test -k rail``).
@@ -29,7 +31,8 @@ def _fingerprint() -> str:
 
 
 def ensure_environment() -> Path:
-    """Create .venv and install the package with its test extras, once per pyproject."""
+    """Create .venv and install the package with its test extras (which include the
+    docs' dependencies), once per pyproject."""
     python = BIN / "python"
     if STAMP.exists() and python.exists() and STAMP.read_text() == _fingerprint():
         return python
@@ -44,16 +47,19 @@ def ensure_environment() -> Path:
 
 
 def main(argv: list[str]) -> int:
-    if not argv or argv[0] not in {"run", "test", "bench"}:
+    if not argv or argv[0] not in {"run", "test", "bench", "docs"}:
         print(__doc__)
         return 2
     task, extra = argv[0], argv[1:]
     python = ensure_environment()
-    environment = dict(os.environ, OPENBLAS_NUM_THREADS="1", MPLBACKEND="Agg")
+    environment = dict(os.environ, OPENBLAS_NUM_THREADS="1", MPLBACKEND="Agg",
+                       NO_MKDOCS_2_WARNING="1")
     if task == "run":
         command = [str(python), "-m", "switchtwin", "run", *extra]
     elif task == "test":
         command = [str(python), "-m", "pytest", *extra]
+    elif task == "docs":
+        command = [str(python), "-m", "mkdocs", "build", "--strict", *extra]
     else:
         command = [str(python), str(ROOT / "benchmarks" / "run.py"), *extra]
     return subprocess.run(command, cwd=ROOT, env=environment).returncode
