@@ -745,7 +745,9 @@ def drive_meanings() -> dict[str, str]:
     for key, (attribute, _, _) in getattr(design, "_DRIVE_KEYS", {}).items():
         if attribute in lines:
             text = re.sub(r"\s*\[[^\]]*\]", "", lines[attribute]).strip()
-            meanings[key] = re.sub(r"\s*\(:attr:`[^`]*`\)", "", text)
+            text = re.sub(r"\s*\(:attr:`[^`]*`\)", "", text)
+            words = attribute.replace("_", " ")
+            meanings[key] = text if words in text else f"{words}: {text}"
     return meanings
 
 

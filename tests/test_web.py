@@ -6,7 +6,7 @@ B2's cam radius and checks that the verdicts and the current plot follow, that a
 rejected value is shown at its field and nothing runs, that the downloaded design
 loads, and prints the median time from an edit to the updated plots (a benchmark
 figure, not an assertion).  ``SWITCHTWIN_WEB_SCREENSHOT=docs/web_app.png`` makes it
-refresh the README's screenshot.  It is skipped, saying why, where Chromium or
+refresh the web app page's screenshot (docs/web.md).  It is skipped, saying why, where Chromium or
 Playwright is missing; ``.ci/run`` installs Chromium so CI always runs it.
 """
 
@@ -350,7 +350,7 @@ def test_the_page_in_a_browser(browser, server, tmp_path, capsys):
     assert "pinned run" in names and "B2M1" in names
     assert len(names) == 2 * len([n for n in names if n != "pinned run"])
     assert "pinned" in page.inner_text("#verdicts")
-    # the README's picture: refreshed only when asked, so a test run leaves the tree clean
+    # the web app page's picture: refreshed only when asked, so a test run leaves the tree clean
     shot = Path(os.environ.get(SCREENSHOT_VARIABLE) or tmp_path / "web_app.png")
     shot = shot if shot.is_absolute() else ROOT / shot
     page.screenshot(path=str(shot), full_page=False)
