@@ -672,7 +672,7 @@ def _rejections(parse: Callable[[dict], Any], data: dict, path: Path_, present: 
                     return ([f"read only with another choice: unknown with {error.context}"]
                             if error.context else []), not error.context
                 continue
-            except Exception as error:          # noqa: BLE001 (a probe may fail anywhere)
+            except Exception as error:          # a probe may fail anywhere
                 if getattr(error, "field", None) != name:
                     continue
                 # (the node or value nearest the probe is the probe's, not a range)
@@ -1106,11 +1106,12 @@ def scenario_keys_page() -> str:
                     break
             sub_table = any(p.split("[")[0].split(".")[0] == key for p in SCENARIO_KEYS if p)
             if pattern == "" and sub_table:
-                allowed = f"a table: [{_heading(next(p for p in SCENARIO_KEYS if p.startswith(key)))}](#{_anchor(next(p for p in SCENARIO_KEYS if p.startswith(key)))})"
+                target = next(p for p in SCENARIO_KEYS if p.startswith(key))
+                allowed = f"a table: [{_heading(target)}](#{_anchor(target)})"
             elif found:
                 document, path = found
-                messages, unknown = _rejections(parse, document, path, True,
-                                                _kind(_get(document, path)))
+                messages, _ = _rejections(parse, document, path, True,
+                                          _kind(_get(document, path)))
                 allowed = ("; ".join(messages) if messages else
                            "no probe refused when the file is read")
             else:
@@ -1123,9 +1124,9 @@ def scenario_keys_page() -> str:
             for name, document in documents.items():
                 for label, path in _instances(document, pattern):
                     table = _get(document, path)
-                    if key in table and not isinstance(table[key], (dict, list)) or (
-                            key in table and isinstance(table[key], list)
-                            and not any(isinstance(v, dict) for v in table[key])):
+                    value = table.get(key)
+                    if key in table and not isinstance(value, dict) and not (
+                            isinstance(value, list) and any(isinstance(v, dict) for v in value)):
                         values.append(f"{name}{'[' + label + ']' if label else ''}: "
                                       f"{_show(table[key])}")
             text = meaning(SCENARIO_MEANINGS, pattern, key) or ""

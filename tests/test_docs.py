@@ -135,10 +135,7 @@ def test_every_key_has_a_meaning_and_none_is_left_over(gen) -> None:
         left_over = []
         for entry in meanings:
             pattern, _, key = entry.rpartition(".")
-            if key == "*":
-                known = pattern in schema
-            else:
-                known = key in schema.get(pattern, ())
+            known = pattern in schema if key == "*" else key in schema.get(pattern, ())
             if not known:
                 left_over.append(entry)
         assert not left_over, f"meanings for keys the schemas no longer have: {left_over}"
