@@ -104,6 +104,30 @@ MEANINGS: dict[str, str] = {
     ".obstructions": "an object in an open gap at a stock-rail contact node: list "
                      "`[[obstructions]]`",
     ".model": "numerical model choices: table `[model]`",
+    ".drive_rod": "the drive rods of the drive-rod bearers (needed with `mechanism = "
+                  "\"drive-rod\"`): table `[drive_rod]`",
+    ".back_drives": "linkages that drive another node of a rail from a drive-rod bearer's "
+                    "node: list `[[back_drives]]`",
+    "bearers[].mechanism": "`\"cam\"` (default: an actuator bearer's cams, each pin in its "
+                           "hopper) or `\"drive-rod\"` (a point machine's crank and its "
+                           "drive rod on the rail's node: stroke 2 r, no lift, deck or "
+                           "hopper; the cam keys are refused)",
+    "bearers[].crank_radius_mm": "drive-rod: the crank's radius r (stroke 2 r)",
+    "drive_rod.stiffness_kN_per_mm": "axial stiffness of the rod and its pins",
+    "drive_rod.damping_N_s_per_mm": "its damping",
+    "drive_rod.play_mm": "its pins' total free travel (0: none)",
+    "drive_rod.smoothing_mm": "width of its C1 onsets",
+    "back_drives[].name": "its name (default `BD1`, `BD2`, ...)",
+    "back_drives[].rail": "the rail it acts on",
+    "back_drives[].from": "the drive-rod bearer on that rail whose node drives it",
+    "back_drives[].position_mm": "its node on the rail, where no other site is",
+    "back_drives[].ratio": "its stroke over the drive point's",
+    "back_drives[].adjustment_mm": "its adjustment error: its target's offset at its node "
+                                   "(default 0)",
+    "back_drives[].stiffness_kN_per_mm": "its linkage's stiffness",
+    "back_drives[].damping_N_s_per_mm": "its linkage's damping",
+    "back_drives[].play_mm": "its joints' total free travel",
+    "back_drives[].smoothing_mm": "width of its C1 onsets",
     ".control": "the controllers: table `[control]` and one `[control.NAME]` each",
     # [rail]
     "rail.length_mm": "length L of the moving rail, from its heel (the clamp, x = 0) to "
@@ -193,7 +217,9 @@ MEANINGS: dict[str, str] = {
     "end_stops.smoothing_deg": "overtravel over which a stop's contact sets in (C1)",
     # [protection]
     "protection.limit_switch_margin_deg": "limit switches that open a drive this far "
-                                          "beyond 0 and 180 deg (`false`: none)",
+                                          "beyond 0 and 180 deg (negative: inside the "
+                                          "travel, a point machine's end-of-stroke "
+                                          "cut-off; `false`: none)",
     "protection.trip_current_A": "over-current trip level",
     "protection.trip_time_s": "how long the current must exceed the trip level",
     "protection.diode_voltage_V": "forward voltage V_f of a freewheel diode (a power "
@@ -300,6 +326,10 @@ MEANINGS: dict[str, str] = {
     "control.adc_full_scale_A": "the current ADC's full scale (above the current limit)",
     "control.computation_delay_periods": "delay of the output, in periods of the fastest "
                                          "sampled loop (0, 0.25, 0.5, 0.75 or 1)",
+    "control.*.kind": "`\"cascade\"` (default: the cascaded PI loops) or "
+                      "`\"direct-on-line\"` (a point machine's contactor: the supply in the "
+                      "commanded direction until the end-of-stroke limit switch cuts it; "
+                      "only in a design whose bearers are all drive-rod)",
     "control.*.command_duration_s": "duration of the shaped (sigmoid) command for each "
                                     "step of cam angle",
     "control.*.speed_feedforward": "add the command's rate n theta_cmd' to the speed "
@@ -359,6 +389,10 @@ TABLES: dict[str, str] = {
                              "and where the rail touches.",
     "obstructions[]": "Objects in the open gap at a stock-rail contact node.",
     "model": "Numerical model choices.",
+    "drive_rod": "The drive rods of the drive-rod bearers: a point machine's crank pushing "
+                 "its rail's node through the rod (the stretcher bar's law).",
+    "back_drives[]": "Back drives: a linkage from a drive point's node to another node of "
+                     "its rail, with a stroke ratio and an adjustment error.",
     "control": "The controllers: the one scenarios use, and sampling for every controller "
                "without sampling keys of its own (all per-loop keys or none).",
     "control.*": "One named controller (`[control.final]`, `[control.C1]`, ...): its "
@@ -498,6 +532,38 @@ motor_encoder_counts = 16384
 adc_bits = 0
 adc_full_scale_A = 0.0
 computation_delay_periods = 1.0
+''',
+    "drive_rod": '''\
+# A point machine instead of REPOINT's bearers: one drive-rod bearer on both rails (its
+# [cam], [contact], [deck] and [hopper] tables go), a back drive at the toe, and a
+# direct-on-line contactor as a controller.
+[[bearers]]
+name = "P1"
+position_mm = 7090.909091
+mechanism = "drive-rod"
+crank_radius_mm = 60.0
+
+[drive_rod]
+stiffness_kN_per_mm = 50.0
+damping_N_s_per_mm = 5.0
+play_mm = 0.5
+smoothing_mm = 0.1
+
+[[back_drives]]
+name = "BD1"
+rail = "A"
+from = "P1"
+position_mm = 7800.0
+ratio = 1.1
+adjustment_mm = 0.5
+stiffness_kN_per_mm = 20.0
+damping_N_s_per_mm = 2.0
+play_mm = 1.0
+smoothing_mm = 0.2
+
+[control.contactor]
+kind = "direct-on-line"
+command_duration_s = 1.6
 ''',
     "bearers": '''\
 # (in repoint.toml's [[bearers]]) a bearer on one rail, without deck or hopper:
@@ -878,6 +944,14 @@ def _example_documents(base: dict) -> dict[str, dict]:
         if name == "bearers":                 # a change to B1's entry
             document = copy.deepcopy(base)
             document["bearers"][0].update(extra)
+        elif name == "drive_rod":             # drive points instead of cam bearers
+            document = copy.deepcopy(base)
+            for table in ("cam", "contact", "deck", "hopper"):
+                document.pop(table, None)
+            document["bearers"] = extra["bearers"]
+            document["drive_rod"] = extra["drive_rod"]
+            document["back_drives"] = extra["back_drives"]
+            document["control"].update(extra["control"])
         elif name.startswith("rail.damping"):  # another model: the table replaced
             document = copy.deepcopy(base)
             document["rail"]["damping"] = extra["rail"]["damping"]
@@ -1027,7 +1101,7 @@ def design_keys_page() -> str:
         "rails[]": "rails", "rail.segments[]": "rail.segments", "rail.heel": "rail.segments",
         "drives[]": "drives", "supply": "supply", "stretcher_bars[]": "stretcher_bars",
         "stock_rail": "stock_rail", "bearers[]": "bearers", "rail.damping": "rail.damping",
-        "control": "control"}
+        "control": "control", "drive_rod": "drive_rod", "back_drives[]": "drive_rod"}
     for pattern in DESIGN_KEYS:
         out += [f"## {_heading(pattern)} {{#{_anchor(pattern)}}}", ""]
         if pattern in TABLES:
