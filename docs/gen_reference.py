@@ -128,6 +128,20 @@ MEANINGS: dict[str, str] = {
     "back_drives[].damping_N_s_per_mm": "its linkage's damping",
     "back_drives[].play_mm": "its joints' total free travel",
     "back_drives[].smoothing_mm": "width of its C1 onsets",
+    ".lock": "a point machine's lock (needed with a bearer's `lock_contacts`): table "
+             "`[lock]`",
+    ".detection": "detection of a point machine's end positions (with locks): table "
+                  "`[detection]`",
+    "bearers[].lock_contacts": "drive-rod: the two stock-rail contacts whose gaps its lock "
+                               "(and detection) reads, the rail that closes at the low end "
+                               "of its travel, then the one that closes at the high end",
+    "lock.zone_deg": "how far from each end of the travel the lock engages",
+    "lock.gap_mm": "the largest gap of the closing rail to its stock rail at which the lock "
+                   "engages (between the gauges it must and must not lock with)",
+    "detection.make_mm": "detection is made where the closed rail's gap falls to this",
+    "detection.break_mm": "and broken where it rises to this (> make_mm)",
+    "protection.throw_time_limit_s": "the throw-time supervision: a drive still powered this "
+                                     "long after a command is cut",
     ".control": "the controllers: table `[control]` and one `[control.NAME]` each",
     # [rail]
     "rail.length_mm": "length L of the moving rail, from its heel (the clamp, x = 0) to "
@@ -393,6 +407,8 @@ TABLES: dict[str, str] = {
                  "its rail's node through the rod (the stretcher bar's law).",
     "back_drives[]": "Back drives: a linkage from a drive point's node to another node of "
                      "its rail, with a stroke ratio and an adjustment error.",
+    "lock": "A point machine's lock: where it engages and the gap it needs.",
+    "detection": "Detection of a point machine's end positions, with hysteresis.",
     "control": "The controllers: the one scenarios use, and sampling for every controller "
                "without sampling keys of its own (all per-loop keys or none).",
     "control.*": "One named controller (`[control.final]`, `[control.C1]`, ...): its "

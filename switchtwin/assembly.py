@@ -42,6 +42,7 @@ from switchtwin.equations import (
     UNIT_STATES,
     Packed,
 )
+from switchtwin.parts.drive import N_UNIT_PACKED
 from switchtwin.parts.drive import PACKED as DRIVE_PACKED
 from switchtwin.parts.drive import DriveParameters
 from switchtwin.rail.clamped import ClampedRail
@@ -311,6 +312,16 @@ class Assembly:
         return {"rail": (0, 1), "port": port_map, "unit": unit_map,
                 "connector": connector_map}
 
+    def _lock_contacts(self, unit: Unit) -> tuple[float, float]:
+        """The connector indices of the stock-rail contacts whose gaps ``unit``'s lock reads
+        at the low and the high end of its travel (-1: none)."""
+        names = self.design.bearer(unit.bearer).lock_contacts
+        if not names:
+            return (-1.0, -1.0)
+        labels = {con.label: c for c, con in enumerate(self.connectors)}
+        sites = {site.name: site for site in self.design.stock_rail_contacts}
+        return tuple(float(labels[f"{name} {sites[name].rails[0]}"]) for name in names)
+
     # -- packing ---------------------------------------------------------------------------------
     def _pack(self) -> Packed:
         bodies = self.bodies
@@ -342,8 +353,9 @@ class Assembly:
             con_port[c, :len(con.ports)] = con.ports
         con_drive = np.array([c.drive for c in self.connectors], dtype=np.int64)
         con_par = np.array([c.parameters for c in self.connectors], dtype=float)
-        drive_par = np.array([u.parameters.packed() for u in self.units], dtype=float)
-        assert drive_par.shape[1] == len(DRIVE_PACKED)
+        drive_par = np.array([u.parameters.packed() + self._lock_contacts(u)
+                              for u in self.units], dtype=float).reshape(-1, N_UNIT_PACKED)
+        assert drive_par.shape[1] == len(DRIVE_PACKED) + 2
         gains = (packed_gains(self.cascade_gains, self.design.drive.supply_voltage)
                  if self.cascade_gains is not None else (0.0,) * len(PACKED_GAINS))
         gain_par = np.tile(np.array(gains, dtype=float), (len(self.units), 1))

@@ -56,7 +56,8 @@ N_PER_MM = 1e3
 
 #: Bundled designs, by short name.
 BUNDLED = {"repoint": "repoint.toml", "repoint-paper-cams": "repoint-paper-cams.toml",
-           "long-stub": "long-stub.toml", "repoint-single-drive": "repoint-single-drive.toml"}
+           "long-stub": "long-stub.toml", "repoint-single-drive": "repoint-single-drive.toml",
+           "uk-conventional": "uk-conventional.toml"}
 #: Contact laws a design may name.
 CONTACT_LAWS = ("hopper-walls", "pin-in-slot", "paper")
 #: Rail damping laws a design may name.
@@ -169,7 +170,9 @@ class Bearer:
     hopper linking its rails' nodes, and its ``mechanism`` (:data:`MECHANISMS`): a REPOINT
     actuator bearer's cams, each pin in its hopper ("cam"), or a point machine's crank of
     radius r and its drive rod on the rail's node ("drive-rod": stroke 2 r, no lift, deck
-    or hopper; :mod:`switchtwin.parts.drive_rod`)."""
+    or hopper; :mod:`switchtwin.parts.drive_rod`), whose lock reads the gaps of
+    ``lock_contacts`` (the stock-rail contacts of the rail that closes at the low end of
+    its travel and of the one that closes at its high end; none: no lock)."""
 
     name: str
     position: float
@@ -179,6 +182,7 @@ class Bearer:
     deck: bool = True
     hopper: bool = True
     mechanism: str = "cam"
+    lock_contacts: tuple[str, ...] = ()
 
 
 #: How a bearer's drives act on the rails (:class:`Bearer`).
@@ -186,7 +190,8 @@ MECHANISMS = ("cam", "drive-rod")
 #: The keys of a [[bearers]] entry, by its mechanism.
 BEARER_KEYS = {"cam": ("name", "rails", "position_mm", "cam_radius_mm",
                        "required_clearance_mm", "deck", "hopper", "mechanism"),
-               "drive-rod": ("name", "rails", "position_mm", "mechanism", "crank_radius_mm")}
+               "drive-rod": ("name", "rails", "position_mm", "mechanism", "crank_radius_mm",
+                             "lock_contacts")}
 
 
 @dataclass(frozen=True)
@@ -354,6 +359,7 @@ class Design:
     stock_rail_contacts: tuple[StockRailSite, ...] = ()
     drive_rod: DriveRodLaw | None = None
     back_drives: tuple[BackDriveSite, ...] = ()
+    detection: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         if not self.rails:
@@ -702,7 +708,17 @@ def _bearers(entries: Any, rails: tuple[RailSpec, ...],
                                      'a crank of crank_radius_mm and its rod, no cam, lift, '
                                      'deck or hopper)')
             clearance, deck, hopper = 0.0, False, False
+            locks = ()
+            if "lock_contacts" in table.data:
+                locks = table.take("lock_contacts")
+                if (not isinstance(locks, list) or len(locks) != 2
+                        or not all(isinstance(name, str) for name in locks)):
+                    raise InputError(table.field("lock_contacts"), locks,
+                                     "two stock-rail contact names: where the lock reads "
+                                     "the gap at the low and at the high end of its travel")
+                locks = tuple(locks)
         else:
+            locks = ()
             radius = table.positive("cam_radius_mm", "mm") * MM
             clearance = table.nonnegative("required_clearance_mm", "mm") * MM
             deck = table.boolean("deck") if "deck" in table.data else True
@@ -712,7 +728,7 @@ def _bearers(entries: Any, rails: tuple[RailSpec, ...],
                                  "false for a bearer on one rail (a hopper links two rails)")
         table.finish()
         bearers.append(Bearer(name, exact, radius, clearance, tuple(on), deck, hopper,
-                              mechanism))
+                              mechanism, locks))
     return tuple(bearers)
 
 
@@ -756,10 +772,12 @@ _DRIVE_KEYS = {
     "brake_torque_Nm": ("brake_torque", 1.0, "N m"),
     # (a drive's own supply cable, its loop resistance: where [supply]'s cable is not its)
     "cable_resistance_ohm": ("cable_resistance", 1.0, "ohm"),
+    # (a point machine's friction clutch, its set torque at the output: absent, none)
+    "clutch_torque_Nm": ("clutch_torque", 1.0, "N m"),
 }
 _POSITIVE_DRIVE = {"resistance", "inductance", "torque_constant", "back_emf_constant",
                    "motor_inertia", "gear_ratio", "gearhead_stiffness", "cam_inertia",
-                   "friction_speed"}
+                   "friction_speed", "clutch_torque"}
 
 
 def _drives(entries: Any, bearers: tuple[Bearer, ...], shared: DriveParameters,
@@ -871,6 +889,8 @@ def _drive(table: Table, supply: Table) -> tuple[DriveParameters, bool, str]:
         friction_speed=table.positive("friction_speed_rad_s", "rad/s"),
         supply_voltage=supply.positive("voltage_V", "V"),
         cable_resistance=_cable_resistance(supply),
+        clutch_torque=(table.positive("clutch_torque_Nm", "N m")
+                       if "clutch_torque_Nm" in table.data else math.inf),
     )
     brake = table.boolean("brake")
     table.finish()
@@ -1047,7 +1067,7 @@ DESIGN_KEYS: dict[str, tuple[str, ...]] = {
     "": ("name", "rail", "rails", "bearers", "cam", "drive", "supply", "drives", "end_stops",
          "protection", "contact", "deck", "hopper", "support", "supports",
          "stretcher_bars", "stock_rail", "stock_rail_contacts", "obstructions", "model",
-         "control", "drive_rod", "back_drives"),
+         "control", "drive_rod", "back_drives", "lock", "detection"),
     "rail": _RAIL_KEYS,
     "rail.damping": ("model", "ratio", "ratios", "ratio_first_lateral", "ratio_first_vertical"),
     "rail.segments[]": _SEGMENT_KEYS,
@@ -1059,6 +1079,8 @@ DESIGN_KEYS: dict[str, tuple[str, ...]] = {
                         "ratio_first_vertical"),
     "bearers[]": tuple(dict.fromkeys(key for keys in BEARER_KEYS.values() for key in keys)),
     "drive_rod": ("stiffness_kN_per_mm", "damping_N_s_per_mm", "play_mm", "smoothing_mm"),
+    "lock": ("zone_deg", "gap_mm"),
+    "detection": ("make_mm", "break_mm"),
     "back_drives[]": ("name", "rail", "from", "position_mm", "ratio", "adjustment_mm",
                       "stiffness_kN_per_mm", "damping_N_s_per_mm", "play_mm", "smoothing_mm"),
     "cam": ("clearance_mm", "fit"),
@@ -1072,7 +1094,7 @@ DESIGN_KEYS: dict[str, tuple[str, ...]] = {
     "protection": ("limit_switch_margin_deg", "trip_current_A", "trip_time_s",
                    "diode_voltage_V", "stall_current_A", "stall_time_s",
                    "thermal_resistance_K_per_W", "thermal_capacity_J_per_K",
-                   "ambient_temperature_C", "trip_temperature_C"),
+                   "ambient_temperature_C", "trip_temperature_C", "throw_time_limit_s"),
     "contact": ("law", "stiffness_vertical_N_per_mm", "damping_vertical_N_s_per_mm",
                 "stiffness_lateral_N_per_mm", "damping_lateral_N_s_per_mm",
                 "engagement_depth_mm", "slot_half_width_mm", "hopper_width_mm", "edge_fade_mm",
@@ -1147,6 +1169,8 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
     back_drives = _back_drives(top.take("back_drives") if "back_drives" in top.data else None,
                                rails, bearers, (*bearers, *supports, *bars))
     contacts = _stock_rail_contacts(top, rails, (*bearers, *supports, *bars, *back_drives))
+    _check_locks(bearers, contacts, drive, data)
+    detection = _detection(top.table("detection")) if "detection" in top.data else None
     model_table = top.table("model")
     basis = model_table.choice("rail_basis", RAIL_BASES)
     low_modes = require_int_range(model_table.field("low_modes"), model_table.take("low_modes"),
@@ -1168,7 +1192,7 @@ def parse_design(data: dict[str, Any], source: str = "<dict>") -> Design:
     return Design(name, rail, bearers, cam_clearance, drive, brake, contact, deck, hopper,
                   ModelOptions(basis, low_modes), controllers, default_controller, source,
                   rails, drives, motor_constants, cam_fit, shape, flexibility, supports, bars,
-                  contacts, rod, back_drives)
+                  contacts, rod, back_drives, detection)
 
 
 def _support_law(table: Table) -> SupportLaw:
@@ -1297,6 +1321,43 @@ def _stretcher_bars(entries: Any, rails: tuple[RailSpec, ...], bearers: tuple[Be
         exact = float(probes[pair[0]].positions[probes[pair[0]].node_at(position)])
         bars.append(StretcherBarSite(name, exact, pair, law))
     return tuple(bars)
+
+
+def _check_locks(bearers: tuple[Bearer, ...], contacts: tuple[StockRailSite, ...],
+                 drive: DriveParameters, data: dict[str, Any]) -> None:
+    """A lock needs its [lock] table and two stock-rail contacts of its bearer's rails'
+    switch, on different rails; a [lock] table needs a bearer that names them."""
+    names = {site.name: site for site in contacts}
+    locked = [(index, bearer) for index, bearer in enumerate(bearers) if bearer.lock_contacts]
+    if locked and not math.isfinite(drive.lock_high):
+        index = locked[0][0]
+        raise InputError(f"bearers[{index}].lock_contacts", list(locked[0][1].lock_contacts),
+                         "given with a [lock] table (zone_deg, gap_mm)")
+    if math.isfinite(drive.lock_high) and not locked:
+        raise InputError("lock", data.get("lock"), "a lock of a drive-rod bearer that names "
+                         "its lock_contacts")
+    for index, bearer in locked:
+        field = f"bearers[{index}].lock_contacts"
+        for name in bearer.lock_contacts:
+            if name not in names:
+                raise InputError(field, list(bearer.lock_contacts),
+                                 f"stock-rail contact names, from {sorted(names)}")
+        if names[bearer.lock_contacts[0]].rails == names[bearer.lock_contacts[1]].rails:
+            raise InputError(field, list(bearer.lock_contacts),
+                             "contacts of the two rails: the one that closes at the low end, "
+                             "then the one that closes at the high end")
+
+
+def _detection(table: Table) -> tuple[float, float]:
+    """``[detection]``: make_mm (detection is made where the closed rail's gap falls to it)
+    and break_mm (broken where it rises to it, > make_mm) [m]."""
+    make = table.positive("make_mm", "mm")
+    release = table.positive("break_mm", "mm")
+    if not release > make:
+        raise InputError(table.field("break_mm"), release, f"> make_mm ({make:g} mm): "
+                         "detection breaks at a larger gap than it is made at")
+    table.finish()
+    return make * MM, release * MM
 
 
 def _drive_rod(table: Table) -> DriveRodLaw:
@@ -1494,10 +1555,13 @@ def _stops_and_protection(top: Table, drive: DriveParameters) -> DriveParameters
     [end_stops]  margin_deg (beyond 0 and 180 deg), stiffness_Nm_per_rad,
                  damping_Nm_s_per_rad, smoothing_deg
     [protection] limit_switch_margin_deg (beyond 0 and 180 deg, or inside them where
-                 negative; false: no limit switches), trip_current_A, trip_time_s, diode_voltage_V, stall_current_A,
+                 negative; false: no limit switches), throw_time_limit_s (the throw-time
+                 supervision), trip_current_A, trip_time_s, diode_voltage_V, stall_current_A,
                  stall_time_s (a stall time-out), thermal_resistance_K_per_W,
                  thermal_capacity_J_per_K (0: no thermal model), ambient_temperature_C,
                  trip_temperature_C (the winding's thermal model and trip)
+    [lock]       zone_deg (where a point machine's lock engages, from each end of the
+                 travel), gap_mm (the largest gap of the closing rail at which it does)
     """
     values: dict[str, float] = {}
     if "end_stops" in top.data:
@@ -1546,6 +1610,19 @@ def _stops_and_protection(top: Table, drive: DriveParameters) -> DriveParameters
             values["ambient_temperature"] = table.number("ambient_temperature_C")
         if "trip_temperature_C" in table.data:
             values["trip_temperature"] = table.number("trip_temperature_C")
+        if "throw_time_limit_s" in table.data:
+            values["throw_time_limit"] = table.positive("throw_time_limit_s", "s")
+        table.finish()
+    if "lock" in top.data:
+        # A point machine's lock: it engages within zone_deg of each end of the travel, if
+        # the closing rail is within gap_mm of its stock rail (parts/lock.py).
+        table = top.table("lock")
+        zone = table.positive("zone_deg", "deg")
+        if not zone < 90.0:
+            raise InputError(table.field("zone_deg"), zone,
+                             "a lock zone in (0, 90) deg at each end of the travel")
+        values.update(lock_low=math.radians(zone), lock_high=math.pi - math.radians(zone),
+                      lock_gap=table.positive("gap_mm", "mm") * MM)
         table.finish()
     return replace(drive, **values) if values else drive
 

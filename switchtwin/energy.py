@@ -79,13 +79,12 @@ from numpy.typing import NDArray
 
 from switchtwin import equations as eq
 from switchtwin.errors import InputError
-from switchtwin.parts import (back_drive, cam, deck, drive_rod, end_stop, hopper, hopper_walls,
-                              stock_rail, stretcher_bar, support)
+from switchtwin.parts import (back_drive, cam, clutch, deck, drive_rod, end_stop, hopper,
+                              hopper_walls, lock, stock_rail, stretcher_bar, support)
 from switchtwin.parts import drive as drive_part
-from switchtwin.parts.drive import (BC_, BM_, CGH_, DIODE_FORWARD, DIODE_REVERSE, JC_, J_, KB_,
-                                    KGH_,
-                                    KT_, L_, N_, R_, SC_, SEPS_, SHI_, SK_, SLO_, TB_, TC_, VD_,
-                                    WEPS_)
+from switchtwin.parts.drive import (BC_, BM_, CGH_, CLUTCH_T_, DIODE_FORWARD, DIODE_REVERSE,
+                                    JC_, J_, KB_, KGH_, KT_, L_, LOCK_HI_, LOCK_LO_, N_, R_,
+                                    SC_, SEPS_, SHI_, SK_, SLO_, TB_, TC_, VD_, WEPS_)
 
 #: Largest residual of a closing ledger, as a fraction of the energy drawn from the supply.
 CLOSURE = 0.005
@@ -103,10 +102,10 @@ SOURCE, LOSS, STORED, NONCONSERVATIVE, TRANSFER = ("source", "loss", "stored",
 #: Per drive, powers [W].
 DRIVE_POWERS = ("supply", "motor_constant_mismatch", "copper", "rotor_viscous",
                 "gearhead_coulomb", "brake", "cam_damping", "cam_work", "diode",
-                "end_stop_dissipation", "gearhead_damping", "cable")
+                "end_stop_dissipation", "gearhead_damping", "cable", "clutch")
 (P_SUPPLY, P_MISMATCH, P_COPPER, P_ROTOR_VISCOUS, P_COULOMB, P_BRAKE, P_CAM_DAMPING,
  P_CAM_WORK, P_DIODE, P_END_STOP, P_GEARHEAD_DAMPING,
- P_CABLE) = range(len(DRIVE_POWERS))
+ P_CABLE, P_CLUTCH) = range(len(DRIVE_POWERS))
 N_DRIVE_POWERS = len(DRIVE_POWERS)
 #: Per drive, stored energies [J].
 DRIVE_ENERGIES = ("magnetic", "rotor_kinetic", "cam_kinetic", "gearhead_strain",
@@ -264,12 +263,16 @@ def sample_powers(times, states, segment, modes, drifts, voltage, sw, work, driv
             diode = (not powered and (terminal == DIODE_FORWARD or terminal == DIODE_REVERSE))
             # A jammed cam is held at its angle (its speed 0): its stops dissipate nothing
             # and their potential stays as it was.
+            # (the stops where a blocked lock has put one, :func:`switchtwin.parts.lock.stops`)
+            stop_low, stop_high = lock.stops(par[SLO_], par[SHI_], par[LOCK_LO_],
+                                             par[LOCK_HI_], mode[d, eq.LOCK_])
             stop_loss = 0.0
             if mode[d, eq.JAMMED_] < 0.5:
-                stop_loss = end_stop.dissipation(par[SLO_], par[SHI_], par[SK_], par[SC_],
+                stop_loss = end_stop.dissipation(stop_low, stop_high, par[SK_], par[SC_],
                                                  par[SEPS_], x[s[eq.U_TC]], omega_c)
-            stop_energy = end_stop.potential(par[SLO_], par[SHI_], par[SK_], par[SEPS_],
+            stop_energy = end_stop.potential(stop_low, stop_high, par[SK_], par[SEPS_],
                                              x[s[eq.U_TC]])
+            slipping = mode[d, eq.CLUTCH_] > 0.5
             friction = drive_part.friction_torque(par[TC_], par[TB_], par[WEPS_], omega_m,
                                                   powered, brake)[0]
             coulomb = drive_part.friction_torque(par[TC_], 0.0, par[WEPS_], omega_m, powered,
@@ -286,15 +289,17 @@ def sample_powers(times, states, segment, modes, drifts, voltage, sw, work, driv
             out[P_CAM_WORK] = torque[d] * omega_c
             out[P_DIODE] = par[VD_] * abs(i) if diode else 0.0
             out[P_END_STOP] = stop_loss
-            out[P_GEARHEAD_DAMPING] = drive_part.gearhead_dissipation(par[CGH_], par[N_],
-                                                                      omega_m, omega_c)
+            out[P_GEARHEAD_DAMPING], out[P_CLUTCH] = clutch.dissipation(
+                par[CGH_], par[N_], omega_m, omega_c, slipping, mode[d, eq.CLUTCH_DIRECTION_],
+                par[CLUTCH_T_])
             stored = drive_energy[row, d]
             stored[E_MAGNETIC] = 0.5 * par[L_] * i * i
             stored[E_ROTOR_KINETIC] = 0.5 * par[J_] * omega_m * omega_m
             stored[E_CAM_KINETIC] = 0.5 * par[JC_] * omega_c * omega_c
-            stored[E_GEARHEAD_STRAIN] = drive_part.gearhead_strain(par[KGH_], par[N_],
-                                                                   x[s[eq.U_TM]],
-                                                                   x[s[eq.U_TC]])
+            stored[E_GEARHEAD_STRAIN] = clutch.strain(par[KGH_], par[N_], x[s[eq.U_TM]],
+                                                      x[s[eq.U_TC]], slipping,
+                                                      mode[d, eq.CLUTCH_ANCHOR_],
+                                                      par[CLUTCH_T_])
             stored[E_END_STOP_POTENTIAL] = stop_energy
         for r in range(sw.rail_modes.shape[0]):
             first, count, q0, v0 = (sw.rail_modes[r, 0], sw.rail_modes[r, 1],
@@ -343,6 +348,8 @@ TERMS = (
     Term("cam_damping", LOSS, "drive", "cam viscous loss, B_C w_C^2"),
     Term("gearhead_damping", LOSS, "drive",
          "gearhead structural damping, C_GH (w_M / n - w_C)^2"),
+    Term("clutch", LOSS, "drive",
+         "a friction clutch's slip, T_s s (w_M / n - w_C) (0 without a clutch, or stuck)"),
     Term("diode", LOSS, "drive", "freewheel diode of an unpowered drive, V_f |i|"),
     Term("end_stop_dissipation", LOSS, "drive",
          "dissipated by the cam's end stops: each stop's damping torque times its rate"),

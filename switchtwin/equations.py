@@ -51,12 +51,15 @@ from switchtwin.parts import (
     stock_rail,
     stretcher_bar,
 )
-from switchtwin.parts import protection, support, thermal
+from switchtwin.parts import clutch, lock, protection, support, thermal
 from switchtwin.parts import drive as drive_part
 from switchtwin.parts.drive import (
     BC_,
     BM_,
     CGH_,
+    CLUTCH_T_,
+    LOCK_HI_,
+    LOCK_LO_,
     CTH_,
     RTH_,
     STALL_I_,
@@ -111,9 +114,12 @@ UNIT_STATES = ("current", "motor_angle", "motor_speed", "cam_angle", "cam_speed"
 U_I, U_TM, U_WM, U_TC, U_WC, U_IP, U_IW, U_II = range(8)
 #: Mode columns per drive: powered, brake engaged, jammed, frozen cam-angle reading (NaN),
 #: terminal circuit when unpowered (:data:`switchtwin.parts.drive.TERMINALS`), motor held
-#: stuck by its brake, freewheel diode blocking.
-POWERED_, BRAKE_, JAMMED_, FROZEN_, TERMINAL_, STUCK_, BLOCKED_ = range(7)
-N_MODE = 7
+#: stuck by its brake, freewheel diode blocking; its clutch slipping
+#: (:data:`switchtwin.parts.clutch.STUCK`, ``SLIPPING``), the direction it slips in and its
+#: anchor [rad]; its lock's state (:data:`switchtwin.parts.lock.FREE`, ...).
+(POWERED_, BRAKE_, JAMMED_, FROZEN_, TERMINAL_, STUCK_, BLOCKED_, CLUTCH_, CLUTCH_DIRECTION_,
+ CLUTCH_ANCHOR_, LOCK_) = range(11)
+N_MODE = 11
 #: The mode's rows: one per drive, then one per connector (``mode[n_drives + c]``), whose
 #: columns are a support's friction state (:data:`switchtwin.parts.support.STUCK`, ...),
 #: its slip direction (+1, -1) and its anchor [m] (unused by other connectors).
@@ -564,12 +570,15 @@ def unit_rates(t, d, s, load_torque, sw_cascade, drive_par, gain_par, mode, drif
     if powered:
         voltage = min(max(demand, -drive_par[d, VMAX_]), drive_par[d, VMAX_])
     p = drive_par[d]
+    stop_low, stop_high = lock.stops(p[SLO_], p[SHI_], p[LOCK_LO_], p[LOCK_HI_],
+                                     mode[d, LOCK_])
     v = drive_part.rates(resistance, p[L_], torque_constant, back_emf, p[J_], p[BM_], p[N_],
-                         p[KGH_], p[JC_], p[BC_], p[TC_], p[TB_], p[WEPS_], p[SLO_], p[SHI_],
+                         p[KGH_], p[JC_], p[BC_], p[TC_], p[TB_], p[WEPS_], stop_low, stop_high,
                          p[SK_], p[SC_], p[SEPS_], p[VD_], p[CGH_], s[U_I], s[U_TM], s[U_WM],
                          s[U_TC], s[U_WC], voltage, load_torque, powered, brake, jammed,
                          int(mode[d, TERMINAL_]), mode[d, STUCK_] > 0.5,
-                         mode[d, BLOCKED_] > 0.5)
+                         mode[d, BLOCKED_] > 0.5, mode[d, CLUTCH_] > 0.5,
+                         mode[d, CLUTCH_DIRECTION_], mode[d, CLUTCH_ANCHOR_], p[CLUTCH_T_])
     for i in range(5):
         rates[i] = v[i]
     live = powered and sw_cascade and not external and gain_par[d, DOL_] < 0.5
@@ -619,7 +628,9 @@ def holding_guard(t, x, s, p, mode, drifts, d):
                                  0.0, mode[d, POWERED_] > 0.5, int(mode[d, TERMINAL_]),
                                  mode[d, BLOCKED_] > 0.5)[0]
     holding = drive_part.holding_torque(torque_constant, flowing, p[KGH_], p[CGH_], p[N_],
-                                        x[s[U_TM]], x[s[U_TC]], x[s[U_WC]])
+                                        x[s[U_TM]], x[s[U_TC]], x[s[U_WC]],
+                                        mode[d, CLUTCH_] > 0.5, mode[d, CLUTCH_DIRECTION_],
+                                        mode[d, CLUTCH_ANCHOR_], p[CLUTCH_T_])
     return protection.slip_guard(drive_part.brake_capacity(p[TC_], p[TB_]), holding)
 
 
@@ -685,6 +696,16 @@ def guards(t, x, sw, mode, drifts, out):
             out[d, protection.DIODE] = protection.diode_guard(
                 mode[d, BLOCKED_] < 0.5, x[s[U_I]], bias,
                 1.0 if terminal == drive_part.DIODE_FORWARD else -1.0, resistance)
+        if mode[d, JAMMED_] < 0.5:
+            if mode[d, CLUTCH_] < 0.5:
+                out[d, protection.CLUTCH_SLIP] = clutch.breakaway_guard(
+                    p[CLUTCH_T_], clutch.spring_torque(p[KGH_], p[N_], x[s[U_TM]], x[s[U_TC]],
+                                                       mode[d, CLUTCH_ANCHOR_]))
+            else:
+                out[d, protection.CLUTCH_STICK] = clutch.reversal_guard(
+                    mode[d, CLUTCH_DIRECTION_], p[N_], x[s[U_WM]], x[s[U_WC]])
+        if mode[d, LOCK_] == lock.FREE:
+            out[d, protection.LOCK] = lock.lock_guard(p[LOCK_LO_], p[LOCK_HI_], x[s[U_TC]])
         if mode[d, POWERED_] < 0.5 and mode[d, BRAKE_] > 0.5:
             holding = holding_guard(t, x, s, p, mode, drifts, d)
             if mode[d, STUCK_] > 0.5:
@@ -767,8 +788,11 @@ def transitions(x, sw, mode, port_u, port_v, out):
         if mode[d, JAMMED_] > 0.5:
             continue
         theta = x[unit_state[d, U_TC]]
-        out[base + UNIT_TRANSITIONS * d] = theta - drive_par[d, SHI_]
-        out[base + UNIT_TRANSITIONS * d + 1] = drive_par[d, SLO_] - theta
+        p = drive_par[d]
+        stop_low, stop_high = lock.stops(p[SLO_], p[SHI_], p[LOCK_LO_], p[LOCK_HI_],
+                                         mode[d, LOCK_])
+        out[base + UNIT_TRANSITIONS * d] = theta - stop_high
+        out[base + UNIT_TRANSITIONS * d + 1] = stop_low - theta
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -1139,12 +1163,15 @@ def sample_outputs(times, states, segment, modes, drifts, inputs, sw, work, port
                                              mode[d, BLOCKED_] > 0.5)[0]
                 friction[row, d] = drive_part.holding_torque(
                     torque_constant, flowing, p[KGH_], p[CGH_],
-                    p[N_], s[U_TM], s[U_TC], s[U_WC])
+                    p[N_], s[U_TM], s[U_TC], s[U_WC], mode[d, CLUTCH_] > 0.5,
+                    mode[d, CLUTCH_DIRECTION_], mode[d, CLUTCH_ANCHOR_], p[CLUTCH_T_])
             else:
                 friction[row, d] = drive_part.friction_torque(
                     p[TC_], p[TB_], p[WEPS_], s[U_WM], powered, mode[d, BRAKE_] > 0.5)[0]
-            gearhead[row, d] = drive_part.gearhead_torque(p[KGH_], p[CGH_], p[N_], s[U_TM],
-                                                          s[U_TC], s[U_WM], s[U_WC])
+            gearhead[row, d] = clutch.output_torque(
+                p[KGH_], p[CGH_], p[N_], s[U_TM], s[U_TC], s[U_WM], s[U_WC],
+                mode[d, CLUTCH_] > 0.5, mode[d, CLUTCH_DIRECTION_], mode[d, CLUTCH_ANCHOR_],
+                p[CLUTCH_T_])[0]
 
 
 @njit(cache=True, error_model="numpy")

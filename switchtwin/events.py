@@ -18,6 +18,14 @@ maps the drives' mode and the state:
   capacity, and **slips** where the holding torque exceeds it;
 - a freewheel diode **blocks** when its current has decayed to 0 (the current is then
   held at 0 exactly) and **conducts** again when the back EMF forward-biases it;
+- a friction clutch **slips** when the gearhead spring's torque reaches its set torque (the
+  way that torque points) and **sticks** when the slip's relative speed reverses (its
+  anchor placed so that the spring holds the set torque, :mod:`switchtwin.parts.clutch`);
+- a point machine's **lock**, entering a lock zone, engages if the closing rail is within
+  the lock's gap of its stock rail, and is blocked (a stop at the lock's angle) if not
+  (:mod:`switchtwin.parts.lock`); the next command releases it;
+- the **throw-time supervision** is a deadline from each command: a drive still powered
+  then is cut;
 - a sleeper support's friction **slips** when its pad's spring force reaches mu N_k (in
   the direction its deflection points), and **sticks** when its slip's plastic rate
   reverses or the node lands on it (its anchor placed so that the spring holds the
@@ -42,7 +50,10 @@ from numpy.typing import NDArray
 from switchtwin import equations as eq
 from switchtwin.errors import SwitchtwinError
 from switchtwin.parts import drive as drive_part
+from switchtwin.parts import clutch as clutch_part
+from switchtwin.parts import lock as lock_part
 from switchtwin.parts import protection
+from switchtwin.parts import stock_rail as stock_rail_part
 from switchtwin.parts import support as support_part
 from switchtwin.parts.drive import CAM_ANGLE, CURRENT, MOTOR_SPEED
 
@@ -75,6 +86,9 @@ def cut(system, mode, x: NDArray, indices: NDArray, terminal: str = "open"):
 
 #: The guards that start and stop a timer rather than act at once.
 TIMERS = (protection.CURRENT, protection.STALL)
+#: The key of a drive's throw-time supervision among the deadlines (not a guard: set at
+#: each command).
+SUPERVISION = protection.N_GUARDS
 #: A run whose events come faster than CHATTER_EVENTS within CHATTER_WINDOW [s] stops
 #: with an error (:meth:`StateEvents.settle`): a support's stick and slip on one landing, a
 #: diode's few turns, come at tens of microseconds at the closest.
@@ -101,6 +115,11 @@ class StateEvents:
         self.returning: set[int] = set()
         command = getattr(system.controller, "command", None)
         self._steps = tuple(getattr(command, "steps", ()))
+        units = [unit.parameters for unit in system.assembly.units]
+        #: Whether a command step is an event of its own: where a drive has a lock (which
+        #: a command releases) or a throw-time supervision (which a command starts).
+        self._commands_act = any(math.isfinite(p.throw_time_limit)
+                                 or math.isfinite(p.lock_high) for p in units)
 
     def _name(self, drive: int) -> str:
         return self.system.drive_names[drive]
@@ -135,6 +154,10 @@ class StateEvents:
             stuck = mode.stuck.copy()
             stuck[drive] = False
             mode, label = replace(mode, stuck=stuck), f"brake slips {name}"
+        elif guard in (protection.CLUTCH_SLIP, protection.CLUTCH_STICK):
+            mode, label = self._clutch(guard, drive, mode, x)
+        elif guard == protection.LOCK:
+            mode, label = self._lock(drive, mode, x)
         elif guard == protection.DIODE:
             mode, x, label = self._diode(mode, x, drive)
         else:
@@ -155,6 +178,72 @@ class StateEvents:
         """Stop every timer of ``drive`` (an unpowered drive has none)."""
         for key in [key for key in self.deadlines if key[0] == drive]:
             del self.deadlines[key]
+
+    # -- clutches and locks ---------------------------------------------------------------
+    def _clutch(self, guard: int, drive: int, mode, x: NDArray):
+        """Drive ``drive``'s clutch slips (the way the gearhead spring's torque points) or
+        sticks (its anchor where the spring holds the set torque).  (mode, label)."""
+        p = self.system.assembly.units[drive].parameters
+        s = self.system.layout.unit_state[drive]
+        motor, cam = float(x[s[1]]), float(x[s[CAM_ANGLE]])
+        state, direction = mode.clutch.copy(), mode.clutch_direction.copy()
+        anchor = mode.clutch_anchor.copy()
+        if guard == protection.CLUTCH_SLIP:
+            spring = clutch_part.spring_torque(p.gearhead_stiffness, p.gear_ratio, motor, cam,
+                                               anchor[drive])
+            direction[drive] = np.sign(spring) or 1.0
+            state[drive] = clutch_part.SLIPPING
+            label = f"clutch slips {self._name(drive)}"
+        else:
+            anchor[drive] = clutch_part.stick_anchor(p.gearhead_stiffness, p.gear_ratio, motor,
+                                                     cam, direction[drive], p.clutch_torque)
+            state[drive] = clutch_part.STUCK
+            label = f"clutch holds {self._name(drive)}"
+        return replace(mode, clutch=state, clutch_direction=direction,
+                       clutch_anchor=anchor), label
+
+    def lock_gap(self, drive: int, high: bool, x: NDArray) -> float:
+        """The gap [m] the lock of ``drive`` reads at its high (or low) end: its stock-rail
+        contact's, to the stock rail itself."""
+        sw = self.system.packed
+        c = int(sw.drive_par[drive, drive_part.LOCK_CON_HI_ if high else drive_part.LOCK_CON_LO_])
+        par = sw.con_par[c]
+        y = eq.port_value(x, sw, 2 * int(sw.con_port[c, 0]))[0]
+        return float(stock_rail_part.gap(par[stock_rail_part.SIDE_],
+                                         par[stock_rail_part.STOCK_FACE_], y))
+
+    def _lock(self, drive: int, mode, x: NDArray):
+        """Drive ``drive``'s output enters a lock zone: the lock engages if the closing
+        rail is within its gap, else it is blocked there.  (mode, label)."""
+        p = self.system.assembly.units[drive].parameters
+        high = float(x[self.system.layout.unit_state[drive, CAM_ANGLE]]) > 0.5 * math.pi
+        gap = self.lock_gap(drive, high, x)
+        state = mode.lock.copy()
+        if lock_part.engages(gap, p.lock_gap):
+            state[drive] = lock_part.ENGAGED
+            what = "engages"
+        else:
+            state[drive] = lock_part.BLOCKED_HIGH if high else lock_part.BLOCKED_LOW
+            what = "blocked"
+        label = f"lock {what} {self._name(drive)} (gap {1e3 * gap:.2f} mm)"
+        return replace(mode, lock=state), label
+
+    def command(self, t: float, mode):
+        """At a command step ``t`` [s]: every lock released, and the throw-time supervision
+        of each powered drive that has one started.  (mode, label or None)."""
+        if not self._commands_act or not any(abs(moment - t) <= 1e-12
+                                             for moment, _ in self._steps):
+            return mode, None
+        for d, unit in enumerate(self.system.assembly.units):
+            limit = unit.parameters.throw_time_limit
+            if mode.powered[d] and math.isfinite(limit):
+                self.deadlines[(d, SUPERVISION)] = t + limit
+        if not np.any(mode.lock != lock_part.FREE):
+            return mode, None
+        label = "lock released " + "+".join(self._name(d) for d in
+                                            np.flatnonzero(mode.lock != lock_part.FREE))
+        self.log.append((t, label))
+        return replace(mode, lock=np.full(mode.lock.size, lock_part.FREE)), label
 
     # -- sleeper supports ---------------------------------------------------------------
     def _support_state(self, c: int, x: NDArray) -> tuple[float, float, float]:
@@ -201,8 +290,9 @@ class StateEvents:
 
     def next_rearm(self, t: float) -> float:
         """The next command step after ``t`` [s] while a limit switch has cut a drive (the
-        moment it may re-arm it), else inf: the integrators end a segment there."""
-        if not self.limited:
+        moment it may re-arm it) or where commands act (locks, supervision), else inf: the
+        integrators end a segment there."""
+        if not self.limited and not self._commands_act:
             return math.inf
         return min((moment for moment, _ in self._steps if moment > t + 1e-12),
                    default=math.inf)
@@ -267,6 +357,8 @@ class StateEvents:
             labels.append(label)
         mode, x, label = self.rearm(t, mode, x)
         labels.append(label)
+        mode, label = self.command(t, mode)
+        labels.append(label)
         mode, x, label = self.settle(t, mode, x)
         labels.append(label)
         return mode, x, "; ".join(label for label in labels if label) or None
@@ -291,7 +383,8 @@ class StateEvents:
             self._forget(d)
         labels = []
         for guard, what in ((protection.CURRENT, "over-current trip"),
-                            (protection.STALL, "stall time-out")):
+                            (protection.STALL, "stall time-out"),
+                            (SUPERVISION, "throw-time supervision")):
             names = [self._name(d) for d, kind in due if kind == guard]
             if names:
                 labels.append(f"{what} " + "+".join(names))
@@ -355,6 +448,17 @@ class StateEvents:
                 continue
             if label:
                 changed.append(label)
+        for d in range(n_drives):
+            if mode.jammed[d]:
+                continue
+            if mode.clutch[d] == clutch_part.STUCK and guards[d, protection.CLUTCH_SLIP] < 0.0:
+                mode, label = self._clutch(protection.CLUTCH_SLIP, d, mode, x)
+            elif (mode.clutch[d] == clutch_part.SLIPPING
+                  and guards[d, protection.CLUTCH_STICK] <= 0.0):
+                mode, label = self._clutch(protection.CLUTCH_STICK, d, mode, x)
+            else:
+                continue
+            changed.append(label)
         for d in range(n_drives):
             if mode.powered[d] or not mode.brake_engaged[d]:
                 continue

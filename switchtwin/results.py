@@ -17,6 +17,8 @@ unit and meaning in attributes and are indexed by labelled dimensions:
   contact node and the stock rail's force there;
 - ``back_drive`` ("BD1", ...), for a design with back drives: each linkage's force on
   its driven node and its stretch;
+- ``detector`` ("PMM1 low", "PMM1 high", ...), for a point machine with a lock and a
+  design with [detection]: whether each end position is detected, and the gap read;
 - ``profile_time`` and ``x``: rail deflection profiles at chosen times.
 
 A run's energy ledger (:mod:`switchtwin.energy`: supply, losses, changes of stored
@@ -94,10 +96,18 @@ BACK_DRIVE_SIGNALS = (
     ("back_drive_stretch", "m", "y of the driven node minus (ratio times the driving node's "
      "y plus the adjustment error)"),
 )
+#: (variable, unit, description) of each per-detector signal: a point machine's detection
+#: of each end position (:mod:`switchtwin.parts.lock`).
+DETECTOR_SIGNALS = (
+    ("detection", "1", "detection: 1 made (the closed rail within the make gap, kept until "
+     "the break gap), 0 not"),
+    ("detection_gap", "m", "the gap the detection reads: the closing rail's to its stock rail"),
+)
 #: The dimensions of links a design may have, each with its signals (time, dimension).
 LINK_SIGNALS = {"stretcher_bar": STRETCHER_BAR_SIGNALS,
                 "stock_rail_contact": STOCK_RAIL_SIGNALS,
-                "back_drive": BACK_DRIVE_SIGNALS}
+                "back_drive": BACK_DRIVE_SIGNALS,
+                "detector": DETECTOR_SIGNALS}
 HOPPER_SIGNALS = (
     ("hopper_stretch_lateral", "m", "y of rail B's node minus rail A's at the bearer"),
     ("hopper_stretch_vertical", "m", "z of rail B's node minus rail A's at the bearer"),
@@ -236,13 +246,13 @@ class Result:
                rail: str | None = None, support: str | None = None,
                stretcher_bar: str | None = None,
                stock_rail_contact: str | None = None,
-               back_drive: str | None = None) -> NDArray:
+               back_drive: str | None = None, detector: str | None = None) -> NDArray:
         """One signal as a NumPy array, picked by drive, bearer, rail, support, stretcher
-        bar, stock-rail contact and back drive."""
+        bar, stock-rail contact, back drive and detector."""
         selection: dict[str, int] = {}
         picked = (("drive", drive), ("bearer", bearer), ("rail", rail), ("support", support),
                   ("stretcher_bar", stretcher_bar), ("stock_rail_contact", stock_rail_contact),
-                  ("back_drive", back_drive))
+                  ("back_drive", back_drive), ("detector", detector))
         for dimension, label in picked:
             if label is not None:
                 labels = self._label_list(dimension)

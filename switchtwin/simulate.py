@@ -20,6 +20,7 @@ from switchtwin.energy import energy_source
 from switchtwin.errors import InputError, SwitchtwinError, require_positive
 from switchtwin.events import StateEvents
 from switchtwin.parts import drive as drive_part
+from switchtwin.parts import lock as lock_part
 from switchtwin.fast import FastPath, FastSettings, unsupported_reason
 from switchtwin.faults import Fault
 from switchtwin.results import Result, build_dataset
@@ -225,6 +226,22 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
         "hopper_stretch_vertical": (("time", "bearer"), lambda: stretch(1)),
     }
     held: dict[str, dict] = {}
+    if system.detectors:
+        design = system.design
+
+        def detection_gap() -> NDArray:
+            """(n, detectors) the gap each detector reads [m]."""
+            gaps = deferred()["stock_rail_gap"][1]
+            return gaps[:, [index for _, index in system.detectors]]
+
+        def detection() -> NDArray:
+            """(n, detectors) 1 where detection is made (hysteresis over the run)."""
+            gaps = detection_gap()
+            return np.column_stack([lock_part.detection(gaps[:, k], *design.detection)
+                                    for k in range(gaps.shape[1])])
+
+        eager["detection_gap"] = (("time", "detector"), detection_gap)
+        eager["detection"] = (("time", "detector"), detection)
 
     def deferred(rows: NDArray | None = None) -> dict[str, tuple[tuple[str, ...], NDArray]]:
         """The :data:`DEFERRED` signals: at every sample (computed once and kept), or at
@@ -262,7 +279,7 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
             arrays.update({name: (("time", "rail", "support"), values)
                            for name, values in outputs["supports"].items()})
         for dimension, names in links.items():
-            if names:
+            if names and dimension in outputs:     # (detection: from the gaps, eager)
                 arrays.update({name: (("time", dimension), values)
                                for name, values in outputs[dimension].items()})
         if rows is None:
@@ -289,7 +306,8 @@ def label(system: SwitchSystem, trajectory: Trajectory, profile_times: Sequence[
     rails, supports = list(system.rail_names), list(system.support_names)
     links = {"stretcher_bar": list(system.stretcher_bar_names),
              "stock_rail_contact": list(system.stock_rail_names),
-             "back_drive": list(system.back_drive_names)}
+             "back_drive": list(system.back_drive_names),
+             "detector": [label for label, _ in system.detectors]}
 
     def build(attrs: dict) -> xr.Dataset:
         arrays = {**{name: (dims, values() if callable(values) else values)

@@ -120,7 +120,11 @@ class DriveMode:
     terminal: the circuit of an unpowered drive (:data:`switchtwin.parts.drive.TERMINALS`;
     None: all open);
     stuck: its braked motor is held at rest (None: none);
-    blocked: its freewheel diode blocks (None: none).
+    blocked: its freewheel diode blocks (None: none);
+    clutch: its clutch's state (:data:`switchtwin.parts.clutch.STUCK`, ``SLIPPING``; None:
+    all stuck), clutch_direction: the way it slips (+1, -1), clutch_anchor: its slip so
+    far [rad] (None: 0);
+    lock: its lock's state (:data:`switchtwin.parts.lock.FREE`, ...; None: all free).
 
     And of the connectors (arrays per connector; only a support's mean anything):
     friction: its friction state (:data:`switchtwin.parts.support.STUCK`, ``SLIPPING``,
@@ -137,6 +141,10 @@ class DriveMode:
     terminal: NDArray | None = None
     stuck: NDArray | None = None
     blocked: NDArray | None = None
+    clutch: NDArray | None = None
+    clutch_direction: NDArray | None = None
+    clutch_anchor: NDArray | None = None
+    lock: NDArray | None = None
     friction: NDArray | None = None
     direction: NDArray | None = None
     anchor: NDArray | None = None
@@ -149,6 +157,10 @@ class DriveMode:
             object.__setattr__(self, "stuck", np.zeros(n, dtype=bool))
         if self.blocked is None:
             object.__setattr__(self, "blocked", np.zeros(n, dtype=bool))
+        for name, default in (("clutch", 0.0), ("clutch_direction", 1.0),
+                              ("clutch_anchor", 0.0), ("lock", 0.0)):
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, np.full(n, default))
         connectors = next((a.size for a in (self.friction, self.direction, self.anchor)
                            if a is not None), 0)
         for name, default in (("friction", 0.0), ("direction", 1.0), ("anchor", 0.0)):
@@ -163,7 +175,9 @@ class DriveMode:
             self.powered.astype(float), self.brake_engaged.astype(float),
             self.jammed.astype(float), self.frozen_angle.astype(float),
             self.terminal.astype(float), self.stuck.astype(float),
-            self.blocked.astype(float)])
+            self.blocked.astype(float), self.clutch.astype(float),
+            self.clutch_direction.astype(float), self.clutch_anchor.astype(float),
+            self.lock.astype(float)])
         connectors = np.zeros((self.friction.size, drives.shape[1]))
         connectors[:, eq.CON_STATE_] = self.friction
         connectors[:, eq.CON_DIRECTION_] = self.direction
@@ -267,6 +281,15 @@ class SwitchSystem:
         self.stretcher_bar_names = tuple(bar.name for bar in design.stretcher_bars)
         self.stock_rail_names = tuple(site.name for site in design.stock_rail_contacts)
         self.back_drive_names = tuple(site.name for site in design.back_drives)
+        #: Detection of each point machine's end positions (a design with [detection] and
+        #: locks): (label "<drive> low" / "<drive> high", the index of the stock-rail
+        #: contact whose gap it reads, in the design's order of contacts).
+        contacts = [site.name for site in design.stock_rail_contacts]
+        self.detectors = tuple(
+            (f"{spec.name} {end}", contacts.index(name))
+            for spec in design.drives if design.detection is not None
+            for end, name in zip(("low", "high"), design.bearer(spec.bearer).lock_contacts,
+                                 strict=False))
         self.layout = StateLayout(tuple(assembly.rail_q), tuple(assembly.rail_v),
                                   assembly.unit_state, assembly.controller,
                                   assembly.n_states, tuple(assembly.state_names()))

@@ -278,8 +278,14 @@ def numpy_rhs(system: SwitchSystem, t: float, x: np.ndarray, mode: DriveMode) ->
         rotor = p.gear_ratio**2 * (p.motor_inertia + p.gearhead_inertia)
         mode_inertia = p.cam_inertia * rotor / (p.cam_inertia + rotor)
         damping_gh = 2 * p.gearhead_damping_ratio * np.sqrt(p.gearhead_stiffness * mode_inertia)
-        t_go = (p.gearhead_stiffness * (theta_m / p.gear_ratio - theta_c)
-                + damping_gh * (omega_m / p.gear_ratio - omega_c))
+        # A friction clutch in series: stuck, the spring's twist less its slip so far
+        # (the anchor); slipping, exactly its set torque the way it slips.
+        if mode.clutch[d] == 1.0:
+            t_go = mode.clutch_direction[d] * p.clutch_torque
+        else:
+            t_go = (p.gearhead_stiffness * (theta_m / p.gear_ratio - theta_c
+                                            - mode.clutch_anchor[d])
+                    + damping_gh * (omega_m / p.gear_ratio - omega_c))
         level = p.gearhead_coulomb_torque + (p.brake_torque if mode.brake_engaged[d]
                                              and not powered else 0.0)
         friction = level * np.tanh(omega_m / p.friction_speed)
@@ -300,10 +306,13 @@ def numpy_rhs(system: SwitchSystem, t: float, x: np.ndarray, mode: DriveMode) ->
             rates[1] = omega_m
             rates[2] = (torque_constant * current - p.rotor_damping * omega_m
                         - t_go / p.gear_ratio - friction) / p.rotor_inertia
+        # A lock blocked at an end of the travel moves that end's stop to its lock angle.
+        low = p.lock_low if mode.lock[d] == 3.0 else p.stop_low
+        high = p.lock_high if mode.lock[d] == 2.0 else p.stop_high
         if not mode.jammed[d]:
             rates[3] = omega_c
-            stop = (stop_penalty(p.stop_low - theta_c, -omega_c, p)
-                    - stop_penalty(theta_c - p.stop_high, omega_c, p))
+            stop = (stop_penalty(low - theta_c, -omega_c, p)
+                    - stop_penalty(theta_c - high, omega_c, p))
             rates[4] = (t_go - p.cam_damping * omega_c - torque[d] + stop) / p.cam_inertia
         out[s] = rates
         heat = assembly.unit_heat[d]

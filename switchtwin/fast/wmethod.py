@@ -62,6 +62,9 @@ from switchtwin.parts.drive import CTH_, RTH_
 
 # Statistics.
 STEPS_, REJECTED_, RHS_, JACOBIANS_, TRANSITIONS_ = range(5)
+#: An event found before this fraction of its step has the step taken again to end just
+#: past it (by this fraction of the step, :func:`integrate_segment`).
+EVENT_NEAR_END, EVENT_PAST = 0.999, 1e-4
 #: Where the per-state counts of limited steps start in ``stats``.
 LIMITED_ = 5
 
@@ -636,6 +639,7 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, out_source, knot_t, k
         eq.transitions(y, sw, mode, trans_u, trans_v, trans_before)
     transition_at = math.inf                      # a step aimed to end past a transition
     retargets = 0
+    event_retargets = 0                           # retakes of a step to end past an event
     factored_mu = -1.0
     age = 0
     index = n_out
@@ -752,7 +756,7 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, out_source, knot_t, k
         stats[STEPS_] += 1
         if stats.size > LIMITED_ + worst:
             stats[LIMITED_ + worst] += 1
-        passed = watching and aimed and last      # this step ended past a transition
+        passed = aimed and last                   # this step ended past a transition
         if passed or retargets >= 4:
             transition_at = math.inf
             retargets = 0
@@ -769,6 +773,27 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, out_source, knot_t, k
         fraction, drive, guard = eq.first_event(sw, mode, drifts, t, guard_before,
                                                 guard_after, span, y, y_new, f0, f1,
                                                 guard_scratch, stage)
+        # An event inside the step: take the step again to end just past it, so that the
+        # state at the event is integrated, not the step's Hermite cubic, whose end
+        # slopes (the accelerations of stiff rail modes and contacts) bend it far from the
+        # solution inside a long step; the crossing found again near that step's end is
+        # then read off a cubic over a sliver of it.
+        if (drive >= 0 and fraction < EVENT_NEAR_END and event_retargets < 4
+                and fraction * span > 1e-9 * max(1.0, abs(t))):
+            transition_at = t + min(1.0, fraction * (1.0 + EVENT_PAST) + EVENT_PAST) * span
+            event_retargets += 1
+            stats[TRANSITIONS_] += 1
+            stats[STEPS_] -= 1
+            if refresh:            # W back at the step's start, where the retake begins
+                eq.rhs_and_jacobians(t, y, f0, sw, mode, drifts, inputs, work, half)
+                stats[RHS_] += 1
+                forced = forcing and eq.time_derivative(t, y, f0, f_t, sw, mode, drifts,
+                                                        inputs, work, half)
+                stats[JACOBIANS_] += 1
+                age = 0
+                factored_mu = -1.0
+            continue
+        event_retargets = 0
         reach = t_new if drive < 0 else t + fraction * span
         # Dense output on (t, reach]: as samples, or as the step's knots.
         first, inside = index, 0

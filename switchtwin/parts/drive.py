@@ -14,6 +14,9 @@ Equations (the paper's ``K_b omega_M_dot`` read as ``K_b omega_M``):
     (J_M + J_GH) d omega_M/dt + (B_M + B_GH) omega_M
                          = K_T i - T_go / n_GH - T_friction - T_brake
     T_go = K_GH (theta_M / n_GH - theta_C) + C_GH (omega_M / n_GH - omega_C)
+           (through a friction clutch, where the drive has one: its slip offsets the
+           twist, and a slipping clutch passes its set torque,
+           :func:`switchtwin.parts.clutch.output_torque`)
     J_C d omega_C/dt + B_C omega_C = T_go - T_L
 
 ``C_GH`` is the gearhead's structural damping (the paper's gearhead is a pure spring):
@@ -65,7 +68,7 @@ from dataclasses import dataclass, fields
 from numba import njit
 
 from switchtwin.errors import InputError, require_nonnegative, require_positive
-from switchtwin.parts import end_stop
+from switchtwin.parts import clutch, end_stop
 
 #: Names of the drive states, in order.
 DRIVE_STATES = ("current", "motor_angle", "motor_speed", "cam_angle", "cam_speed")
@@ -120,6 +123,14 @@ class DriveParameters:
     ambient_temperature: [degC], where the winding starts
     trip_temperature: the winding's temperature above which a powered drive is cut [degC]
         (inf: none); see :mod:`switchtwin.parts.thermal`
+    clutch_torque: T_s, the set torque of a friction clutch between the gearhead and the
+        output [N m] (inf: none); see :mod:`switchtwin.parts.clutch`
+    lock_low, lock_high: output angles [rad] beyond which a point machine's lock engages at
+        each end of its travel (-inf, inf: no lock); lock_gap: the largest gap [m] of the
+        closing rail to its stock rail at which it engages; see
+        :mod:`switchtwin.parts.lock`
+    throw_time_limit: the throw-time supervision [s] (inf: none): a drive still powered
+        this long after a command is cut
     """
 
     resistance: float
@@ -156,15 +167,21 @@ class DriveParameters:
     ambient_temperature: float = 20.0
     trip_temperature: float = math.inf
     cable_resistance: float = 0.0
+    clutch_torque: float = math.inf
+    lock_low: float = -math.inf
+    lock_high: float = math.inf
+    lock_gap: float = math.inf
+    throw_time_limit: float = math.inf
 
     def __post_init__(self) -> None:
         positive = ("resistance", "inductance", "torque_constant", "back_emf_constant",
                     "motor_inertia", "gear_ratio", "gearhead_stiffness", "cam_inertia",
                     "friction_speed", "supply_voltage", "stop_smoothing", "trip_current",
                     "thermal_resistance")
-        unbounded = ("stall_current",)             # > 0, inf: none
+        unbounded = ("stall_current", "clutch_torque", "lock_gap",
+                     "throw_time_limit")                     # > 0, inf: none
         signed = ("stop_low", "stop_high", "limit_low", "limit_high", "ambient_temperature",
-                  "trip_temperature")
+                  "trip_temperature", "lock_low", "lock_high")
         for item in fields(self):
             value = getattr(self, item.name)
             if item.name in signed:
@@ -192,6 +209,12 @@ class DriveParameters:
                              "stop_low < 0 and stop_high > pi [rad]: beyond the cam's travel")
         # (beyond the travel on a REPOINT cam; inside it on a point machine, whose
         # end-of-stroke contacts cut the motor before its crank's dead centre)
+        locked = (self.lock_low, self.lock_high)
+        if locked != (-math.inf, math.inf) and not 0.0 < self.lock_low < 0.5 * math.pi < \
+                self.lock_high < math.pi:
+            raise InputError("drive.lock_low", locked,
+                             "0 < lock_low < pi/2 < lock_high < pi [rad]: each lock zone "
+                             "within its half of the travel (-inf, inf: no lock)")
         if not self.limit_low < 0.5 * math.pi < self.limit_high:
             raise InputError("drive.limit_low", (self.limit_low, self.limit_high),
                              "limit_low < pi/2 < limit_high [rad]: one limit switch on "
@@ -250,38 +273,21 @@ PACKED = ("resistance", "inductance", "torque_constant", "back_emf_constant",
           "stop_smoothing", "diode_voltage", "gearhead_structural_damping",
           "supply_voltage", "limit_low", "limit_high", "trip_current", "trip_time",
           "stall_current", "stall_time", "thermal_resistance", "thermal_capacity",
-          "ambient_temperature", "trip_temperature", "cable_resistance")
+          "ambient_temperature", "trip_temperature", "cable_resistance", "clutch_torque",
+          "lock_low", "lock_high", "lock_gap")
 (R_, L_, KT_, KB_, J_, BM_, N_, KGH_, JC_, BC_, TC_, TB_, WEPS_, SLO_, SHI_, SK_, SC_, SEPS_,
  VD_, CGH_, VMAX_, LLO_, LHI_, TRIP_I_, TRIP_T_, STALL_I_, STALL_T_, RTH_, CTH_, TAMB_,
- TTRIP_, RCABLE_) = range(len(PACKED))
+ TTRIP_, RCABLE_, CLUTCH_T_, LOCK_LO_, LOCK_HI_, LOCK_GAP_) = range(len(PACKED))
+#: Columns the assembly appends to a drive's packed row: the connector indices of the
+#: stock-rail contacts whose gap its lock reads at the low and the high end (-1: none).
+(LOCK_CON_LO_, LOCK_CON_HI_) = range(len(PACKED), len(PACKED) + 2)
+N_UNIT_PACKED = len(PACKED) + 2
 N_RATE_PARAMETERS = VMAX_
 
 #: Terminal circuits of an unpowered drive (a power-loss fault chooses; a limit switch
 #: or a trip opens the circuit).  The diode's direction is the current's at the cut.
 OPEN, SHORTED, DIODE_FORWARD, DIODE_REVERSE = range(4)
 TERMINALS = {"open": OPEN, "short": SHORTED, "diode": DIODE_FORWARD}
-
-
-@njit(cache=True, error_model="numpy")
-def gearhead_torque(gearhead_stiffness, gearhead_damping, gear_ratio, motor_angle, cam_angle,
-                    motor_speed, cam_speed):
-    """T_go = K_GH (theta_M / n_GH - theta_C) + C_GH (omega_M / n_GH - omega_C) [N m]."""
-    return (gearhead_stiffness * (motor_angle / gear_ratio - cam_angle)
-            + gearhead_damping * (motor_speed / gear_ratio - cam_speed))
-
-
-@njit(cache=True, error_model="numpy")
-def gearhead_strain(gearhead_stiffness, gear_ratio, motor_angle, cam_angle):
-    """The gearhead's strain energy K_GH (theta_M / n_GH - theta_C)^2 / 2 [J]."""
-    twist = motor_angle / gear_ratio - cam_angle
-    return 0.5 * gearhead_stiffness * twist * twist
-
-
-@njit(cache=True, error_model="numpy")
-def gearhead_dissipation(gearhead_damping, gear_ratio, motor_speed, cam_speed):
-    """The power its structural damping dissipates, C_GH (omega_M / n_GH - omega_C)^2 [W]."""
-    rate = motor_speed / gear_ratio - cam_speed
-    return gearhead_damping * rate * rate
 
 
 @njit(cache=True, error_model="numpy")
@@ -301,12 +307,15 @@ def brake_capacity(coulomb, brake_torque):
 
 @njit(cache=True, error_model="numpy")
 def holding_torque(torque_constant, current, gearhead_stiffness, gearhead_damping, gear_ratio,
-                   motor_angle, cam_angle, cam_speed):
+                   motor_angle, cam_angle, cam_speed, slipping=False, clutch_direction=1.0,
+                   clutch_anchor=0.0, clutch_torque=math.inf):
     """The torque [N m] the brake must give to keep a stuck motor at rest:
-    K_T i - T_go / n_GH (with omega_M = 0 the rotor equation leaves only these)."""
-    return (torque_constant * current
-            - gearhead_torque(gearhead_stiffness, gearhead_damping, gear_ratio, motor_angle,
-                              cam_angle, 0.0, cam_speed) / gear_ratio)
+    K_T i - T_go / n_GH (with omega_M = 0 the rotor equation leaves only these; T_go
+    through the clutch, :func:`switchtwin.parts.clutch.output_torque`)."""
+    t_go = clutch.output_torque(gearhead_stiffness, gearhead_damping, gear_ratio, motor_angle,
+                                cam_angle, 0.0, cam_speed, slipping, clutch_direction,
+                                clutch_anchor, clutch_torque)[0]
+    return torque_constant * current - t_go / gear_ratio
 
 
 @njit(cache=True, error_model="numpy")
@@ -344,7 +353,8 @@ def rates(resistance, inductance, torque_constant, back_emf, rotor_inertia, roto
           friction_speed, stop_low, stop_high, stop_stiffness, stop_damping, stop_smoothing,
           diode_voltage, gearhead_damping, current, motor_angle, motor_speed, cam_angle,
           cam_speed, voltage, load_torque, powered, brake, jammed, terminal, stuck,
-          blocked=False):
+          blocked=False, slipping=False, clutch_direction=1.0, clutch_anchor=0.0,
+          clutch_torque=math.inf):
     """d/dt of (i, theta_M, omega_M, theta_C, omega_C) under the applied ``voltage`` [V]
     (used when ``powered``) and load torque T_L [N m], and the nonzero partial derivatives,
     in this order:
@@ -357,13 +367,19 @@ def rates(resistance, inductance, torque_constant, back_emf, rotor_inertia, roto
     d(domega_M/dt)/d omega_C, d(domega_C/dt)/d omega_M (through the gearhead's damping),
     then the current that flows [A] and its derivative by i.
     ``terminal``: the unpowered circuit; ``stuck``: the braked motor is held at rest;
-    ``jammed``: the cam is locked; ``blocked``: a freewheel diode blocks.
+    ``jammed``: the cam is locked; ``blocked``: a freewheel diode blocks; ``slipping``:
+    the clutch slips in ``clutch_direction`` at ``clutch_torque`` (stuck: its slip so far,
+    ``clutch_anchor`` [rad], offsets the gearhead's twist; :mod:`switchtwin.parts.clutch`).
     """
-    n, k, c = gear_ratio, gearhead_stiffness, gearhead_damping
+    n = gear_ratio
     i, di, di_i, di_w, di_v, flowing_slope = circuit(resistance, inductance, back_emf,
                                                      diode_voltage, current, motor_speed,
                                                      voltage, powered, terminal, blocked)
-    t_go = gearhead_torque(k, c, n, motor_angle, cam_angle, motor_speed, cam_speed)
+    # The gearhead's torque through the clutch; its stiffness and damping as the
+    # Jacobian sees them (0 while the clutch slips: the set torque is constant).
+    t_go, k, c = clutch.output_torque(gearhead_stiffness, gearhead_damping, n, motor_angle,
+                                      cam_angle, motor_speed, cam_speed, slipping,
+                                      clutch_direction, clutch_anchor, clutch_torque)
     if stuck:
         dw, dw_i, dw_tm, dw_w, dw_tc, dw_wc = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         tm_w, theta_m_rate = 0.0, 0.0

@@ -28,7 +28,12 @@ sign change is an event (:mod:`switchtwin.events` says what each event does):
   the current has decayed under a reverse bias: the diode blocks and the current is held
   at 0); while it blocks, minus the current its bias would drive
   (:func:`switchtwin.parts.drive.diode_bias`; falling below 0 the back EMF forward-biases
-  it and it conducts, from i = 0).  Both from >= 0 to < 0 (:func:`diode_guard`).
+  it and it conducts, from i = 0).  Both from >= 0 to < 0 (:func:`diode_guard`);
+- **clutch** (a drive with a friction clutch): stuck, its set torque less the gearhead
+  spring's torque (from >= 0 to < 0: it slips); slipping, its relative speed along the
+  slip (through 0: it sticks), :mod:`switchtwin.parts.clutch`;
+- **lock** (a point machine with a lock, watching): the output's distance from the lock
+  zones, falling through 0 at the start of one (:mod:`switchtwin.parts.lock`).
 
 :func:`crossed` is the one rule of which sign change is an event; both
 integration paths locate the first crossing in a step and hand it on.
@@ -39,10 +44,10 @@ from __future__ import annotations
 from numba import njit
 
 #: Guard columns per drive.
-LIMIT, CURRENT, SLIP, STICK, DIODE, STALL, HEAT = range(7)
-N_GUARDS = 7
+LIMIT, CURRENT, SLIP, STICK, DIODE, STALL, HEAT, CLUTCH_SLIP, CLUTCH_STICK, LOCK = range(10)
+N_GUARDS = 10
 GUARD_NAMES = ("limit switch", "over-current", "brake slips", "brake holds", "diode",
-               "stall time-out", "thermal trip")
+               "stall time-out", "thermal trip", "clutch slips", "clutch sticks", "lock")
 
 
 @njit(cache=True, error_model="numpy")
@@ -106,6 +111,6 @@ def crossed(kind, before, after):
     """Whether a guard of ``kind`` going from ``before`` to ``after`` is an event."""
     if kind == CURRENT or kind == STALL:
         return (before > 0.0) != (after > 0.0)
-    if kind == SLIP or kind == DIODE:
+    if kind == SLIP or kind == DIODE or kind == CLUTCH_SLIP:
         return before >= 0.0 > after
     return before > 0.0 >= after

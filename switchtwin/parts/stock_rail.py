@@ -27,7 +27,7 @@ from switchtwin.errors import InputError, require_finite, require_nonnegative, r
 from switchtwin.parts.smooth import ramp_integral, unilateral, unilateral_damping
 
 #: Parameter columns.
-K_, C_, EPS_, SIDE_, FACE_ = range(5)
+K_, C_, EPS_, SIDE_, FACE_, STOCK_FACE_ = range(6)
 
 
 @njit(cache=True, error_model="numpy")
@@ -94,6 +94,8 @@ class StockRailContact:
         return replace(self, obstruction=thickness)
 
     def parameters(self) -> tuple[float, ...]:
-        """The connector's parameter row (columns :data:`K_` ... :data:`FACE_`: the face
-        the contact acts at, :attr:`contact_face`)."""
-        return self.stiffness, self.damping, self.smoothing, self.side, self.contact_face
+        """The connector's parameter row (columns :data:`K_` ... :data:`STOCK_FACE_`: the
+        face the contact acts at, :attr:`contact_face`, then the stock rail's own face,
+        from which a gap is measured: a lock's gauge, detection)."""
+        return (self.stiffness, self.damping, self.smoothing, self.side, self.contact_face,
+                self.face)
