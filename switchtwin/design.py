@@ -1520,17 +1520,25 @@ def _stock_rail_contacts(top: Table, rails: tuple[RailSpec, ...], others: tuple
             if not hit:
                 raise InputError(block_table.field("position_mm"), block["position_mm"],
                                  f"one of rail {rail}'s stock-rail contact nodes")
-            site = sites[hit[0]]
-            if site.law.obstruction > 0.0:
-                raise InputError(block_table.field("position_mm"), block["position_mm"],
-                                 f"a node without an obstruction ({site.name} has one)")
-            rest_gap = site.law.side * site.law.face       # the rails rest at y = 0
-            if not thickness < rest_gap:
-                raise InputError(block_table.field("thickness_mm"), block["thickness_mm"],
-                                 f"less than the gap at rest there ({rest_gap / MM:g} mm): an "
-                                 "obstruction sits in the open gap")
-            sites[hit[0]] = replace(site, law=site.law.obstructed(thickness))
+            sites[hit[0]] = obstructed(sites[hit[0]], thickness,
+                                       (block_table.field("position_mm"), block["position_mm"]),
+                                       (block_table.field("thickness_mm"),
+                                        block["thickness_mm"]))
     return tuple(sites)
+
+
+def obstructed(site: StockRailSite, thickness: float, place: tuple[str, Any],
+               size: tuple[str, Any]) -> StockRailSite:
+    """Stock-rail contact ``site`` with an obstruction of ``thickness`` [m] in its gap; an
+    error naming ``place`` (field, value) where it has one already, ``size`` where it is
+    not less than the gap at rest (an obstruction sits in the open gap)."""
+    if site.law.obstruction > 0.0:
+        raise InputError(*place, f"a contact without an obstruction ({site.name} has one)")
+    rest_gap = site.law.side * site.law.face       # the rails rest at y = 0
+    if not thickness < rest_gap:
+        raise InputError(*size, f"less than the gap at rest at {site.name} "
+                         f"({rest_gap / MM:g} mm): an obstruction sits in the open gap")
+    return replace(site, law=site.law.obstructed(thickness))
 
 
 def _rail_field(data: dict[str, Any]) -> Any:

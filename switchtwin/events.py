@@ -113,6 +113,8 @@ class StateEvents:
         #: Drives re-armed while still beyond their limit switch (moving back): not cut
         #: again until they are inside the travel.
         self.returning: set[int] = set()
+        #: Drives their throw-time supervision cut: the next command powers them again.
+        self.supervised: set[int] = set()
         command = getattr(system.controller, "command", None)
         self._steps = tuple(getattr(command, "steps", ()))
         units = [unit.parameters for unit in system.assembly.units]
@@ -292,22 +294,25 @@ class StateEvents:
         """The next command step after ``t`` [s] while a limit switch has cut a drive (the
         moment it may re-arm it) or where commands act (locks, supervision), else inf: the
         integrators end a segment there."""
-        if not self.limited and not self._commands_act:
+        if not self.limited and not self.supervised and not self._commands_act:
             return math.inf
         return min((moment for moment, _ in self._steps if moment > t + 1e-12),
                    default=math.inf)
 
     def rearm(self, t: float, mode, x: NDArray):
         """At a command step starting at ``t``: give power back to each drive a limit
-        switch cut whose new command moves its cam back inside the travel (its cascade's
+        switch cut whose new command moves its cam back inside the travel, and to each
+        drive its throw-time supervision cut (a new command is a new throw; its cascade's
         integrators restart from 0).  Returns (mode, x, label or None)."""
         step = next((angle for moment, angle in self._steps if abs(moment - t) <= 1e-12),
                     None)
-        if step is None or not self.limited:
+        if step is None or not (self.limited or self.supervised):
             return mode, x, None
         back = [d for d, side in self.limited.items()
                 if side * (step - float(x[self.system.layout.unit_state[d, CAM_ANGLE]])) < 0.0]
-        if not back:
+        supervised = sorted(self.supervised - set(back))
+        self.supervised.clear()
+        if not back and not supervised:
             return mode, x, None
         powered, engaged = mode.powered.copy(), mode.brake_engaged.copy()
         stuck, terminal = mode.stuck.copy(), mode.terminal.copy()
@@ -320,7 +325,15 @@ class StateEvents:
                 index = self.system.layout.unit_state[d, k]
                 if index >= 0:
                     x[index] = 0.0
-        label = "limit switch re-armed " + "+".join(self._name(d) for d in back)
+        for d in supervised:
+            powered[d], engaged[d], stuck[d], terminal[d] = True, False, False, 0
+        labels = []
+        if back:
+            labels.append("limit switch re-armed " + "+".join(self._name(d) for d in back))
+        if supervised:
+            labels.append("re-armed after its supervision "
+                          + "+".join(self._name(d) for d in supervised))
+        label = "; ".join(labels)
         self.log.append((t, label))
         return (replace(mode, powered=powered, brake_engaged=engaged, stuck=stuck,
                         terminal=terminal), x, label)
@@ -379,6 +392,7 @@ class StateEvents:
             return mode, x, None
         drives = sorted({d for d, _ in due})
         mode, x = cut(self.system, mode, x, drives)
+        self.supervised |= {d for d, kind in due if kind == SUPERVISION}
         for d in drives:
             self._forget(d)
         labels = []

@@ -33,7 +33,7 @@ import numpy as np
 from switchtwin.control.cascade import CascadedPI, SampledCascade
 from switchtwin.control.command import SigmoidCommand
 from switchtwin.control.sampled_switch import SampledSwitch
-from switchtwin.design import Design
+from switchtwin.design import Design, obstructed
 from switchtwin.errors import InputError
 from switchtwin.faults import CamJam, Fault, ParameterDrift, PowerLoss, SensorFreeze
 from switchtwin.parts.drive import TERMINALS
@@ -44,6 +44,9 @@ from switchtwin.tables import Table, read_toml, read_with
 from switchtwin.threads import limited
 
 BUNDLED = ("normal", "single-bearer", "bearer1-fails")
+#: The bundled scenarios of a conventional switch moved by a point machine (its bearers
+#: all drive rods): a throw there and back, and the same with a gauge in the gap.
+CONVENTIONAL = ("throw", "gauge-1.5mm", "gauge-3.5mm", "gauge-5mm")
 FAULT_KINDS = ("power_loss", "cam_jam", "sensor_freeze", "drift")
 #: The keys of each kind of fault.
 FAULT_KEYS = {"power_loss": ("kind", "time_s", "terminal", "bearer", "drives"),
@@ -53,7 +56,8 @@ FAULT_KEYS = {"power_loss": ("kind", "time_s", "terminal", "bearer", "drives"),
 #: The keys of each table of a scenario file (switchtwin.tables.reading).
 SCENARIO_KEYS = {
     "": ("name", "description", "duration_s", "powered_bearers", "controller", "brake",
-         "commands", "faults", "paper"),
+         "commands", "faults", "paper", "obstructions"),
+    "obstructions[]": ("contact", "thickness_mm"),
     "commands[]": ("time_s", "angle_deg"),
     "faults[]": tuple(dict.fromkeys(key for keys in FAULT_KEYS.values() for key in keys)),
     "paper": ("settling_s", "peak_current_A", "peak_current_drive"),
@@ -83,6 +87,9 @@ class Scenario:
     controller: str | None = None
     brake: bool | None = None
     paper: PaperFigures = PaperFigures()
+    #: Obstructions (a gauge, a stone) put in the gap at stock-rail contacts for the run:
+    #: (contact name, thickness [m]).
+    obstructions: tuple[tuple[str, float], ...] = ()
 
     def powered(self, design: Design) -> tuple[str, ...]:
         """The bearers of ``design`` that have power from t = 0."""
@@ -186,15 +193,25 @@ def parse_scenario(data: dict[str, Any], source: str = "<dict>") -> Scenario:
         drive = table.take("peak_current_drive") if "peak_current_drive" in table.data else None
         table.finish()
         paper = PaperFigures(values.get("settling_s"), values.get("peak_current_A"), drive)
+    obstructions = []
+    for index, entry in enumerate(top.take("obstructions") if "obstructions" in top.data
+                                  else []):
+        table = Table(entry, f"obstructions[{index}]")
+        contact = table.take("contact")
+        if not isinstance(contact, str):
+            raise InputError(table.field("contact"), contact, "a stock-rail contact's name")
+        obstructions.append((contact, table.positive("thickness_mm", "mm") * 1e-3))
+        table.finish()
     top.finish()
     return Scenario(name, description, duration, tuple(commands), tuple(powered),
-                    tuple(faults), controller, brake, paper)
+                    tuple(faults), controller, brake, paper, tuple(obstructions))
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """A bundled scenario by name ("normal", ...) or a scenario file by path."""
     data, source = read_toml(name_or_path, "switchtwin.scenarios_data",
-                             {name: f"{name}.toml" for name in BUNDLED}, "scenario")
+                             {name: f"{name}.toml" for name in (*BUNDLED, *CONVENTIONAL)},
+                             "scenario")
     try:
         return parse_scenario(data, source)
     except InputError as error:
@@ -225,8 +242,23 @@ class ScenarioRun:
 
 
 def scenario_design(design: Design, scenario: Scenario) -> Design:
-    """The design a scenario runs on (with the scenario's brake override)."""
-    return design if scenario.brake is None else replace(design, brake=scenario.brake)
+    """The design a scenario runs on (with the scenario's brake override and its
+    obstructions in the gaps of the stock-rail contacts it names)."""
+    if scenario.brake is not None:
+        design = replace(design, brake=scenario.brake)
+    if scenario.obstructions:
+        sites = list(design.stock_rail_contacts)
+        names = [site.name for site in sites]
+        for index, (contact, thickness) in enumerate(scenario.obstructions):
+            field = f"scenario.obstructions[{index}]"
+            if contact not in names:
+                raise InputError(f"{field}.contact", contact,
+                                 f"a stock-rail contact of the design, one of {names}")
+            k = names.index(contact)
+            sites[k] = obstructed(sites[k], thickness, (f"{field}.contact", contact),
+                                  (f"{field}.thickness_mm", thickness * 1e3))
+        design = replace(design, stock_rail_contacts=tuple(sites))
+    return design
 
 
 def scenario_system(design: Design, scenario: Scenario, controller: str | None = None
