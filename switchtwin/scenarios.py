@@ -56,8 +56,9 @@ FAULT_KEYS = {"power_loss": ("kind", "time_s", "terminal", "bearer", "drives"),
 #: The keys of each table of a scenario file (switchtwin.tables.reading).
 SCENARIO_KEYS = {
     "": ("name", "description", "duration_s", "powered_bearers", "controller", "brake",
-         "commands", "faults", "paper", "obstructions"),
+         "commands", "faults", "paper", "obstructions", "expect"),
     "obstructions[]": ("contact", "thickness_mm"),
+    "expect": ("locked", "detected"),
     "commands[]": ("time_s", "angle_deg"),
     "faults[]": tuple(dict.fromkeys(key for keys in FAULT_KEYS.values() for key in keys)),
     "paper": ("settling_s", "peak_current_A", "peak_current_drive"),
@@ -90,6 +91,14 @@ class Scenario:
     #: Obstructions (a gauge, a stone) put in the gap at stock-rail contacts for the run:
     #: (contact name, thickness [m]).
     obstructions: tuple[tuple[str, float], ...] = ()
+    #: What a standard's gauge test expects of the first move where it differs from a
+    #: normal throw (``[expect]``: "locked", "detected"), as (key, value) pairs.
+    expected: tuple[tuple[str, bool], ...] = ()
+
+    @property
+    def expect(self) -> dict[str, bool]:
+        """The first move's expectations (:attr:`expected`) by name."""
+        return dict(self.expected)
 
     def powered(self, design: Design) -> tuple[str, ...]:
         """The bearers of ``design`` that have power from t = 0."""
@@ -202,9 +211,15 @@ def parse_scenario(data: dict[str, Any], source: str = "<dict>") -> Scenario:
             raise InputError(table.field("contact"), contact, "a stock-rail contact's name")
         obstructions.append((contact, table.positive("thickness_mm", "mm") * 1e-3))
         table.finish()
+    expected = ()
+    if "expect" in top.data:
+        table = top.table("expect")
+        expected = tuple((key, table.boolean(key)) for key in ("locked", "detected")
+                         if key in table.data)
+        table.finish()
     top.finish()
     return Scenario(name, description, duration, tuple(commands), tuple(powered),
-                    tuple(faults), controller, brake, paper, tuple(obstructions))
+                    tuple(faults), controller, brake, paper, tuple(obstructions), expected)
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:

@@ -14,6 +14,7 @@ import pytest
 
 from switchtwin.control.cascade import CascadeGains
 from switchtwin.control.command import SigmoidCommand
+from switchtwin.conventional import move_verdicts
 from switchtwin.design import load_design
 from switchtwin.errors import InputError
 from switchtwin.parts import back_drive, clutch, drive_rod, lock, stretcher_bar
@@ -238,3 +239,34 @@ def test_fast_agrees_with_the_reference_and_every_ledger_closes(throws) -> None:
         assert np.abs(strokes[0] - strokes[1]).max() < 0.05e-3, name
     for key, run in throws.items():
         assert abs(run.energy().relative_residual) < 0.005, key
+
+
+def test_gauges_between_the_thresholds_show_where_lock_and_detection_change() -> None:
+    """Gauges from 2.0 to 5.2 mm at the toe: the lock engages exactly where the gap the run
+    computes at the lock (the gauge pressed by the blade: less than its thickness) is
+    within the lock's 2.5 mm, and detection is made exactly where the computed gap ends
+    within 3.5 mm; so each changes once along the gauges, between the two that bracket
+    its threshold once pressed."""
+    throw = load_scenario("throw")
+    locks, detections = [], []
+    for gauge in (2.0, 2.4, 2.6, 3.0, 3.6, 4.5, 5.2):
+        scenario = dataclasses.replace(throw, duration=4.5, commands=throw.commands[:1],
+                                       obstructions=(("SRR4", gauge * 1e-3),))
+        run = run_scenario(DESIGN, scenario, profiles=False)
+        result = run.result
+        verdicts = {v.name: v for v in move_verdicts(result, run.design, scenario)}
+        entry = [e for e in result.attrs["events"].split("; ") if e.startswith("lock ")][0]
+        at_lock = float(entry.split("gap ")[1].split()[0])
+        engaged = entry.startswith("lock engages")
+        assert at_lock < gauge                                    # pressed in
+        assert engaged == (at_lock <= 2.5)
+        end_gap = result.signal("detection_gap", detector="PMM1 high")[-1] * 1e3
+        detected = bool(result.signal("detection", detector="PMM1 high")[-1])
+        assert detected == (end_gap <= 3.5)
+        assert verdicts["locked"].passed == engaged and verdicts["detected"].passed == detected
+        locks.append(engaged)
+        detections.append(detected)
+    # (measured: a gauge is pressed in by 0.09-0.19 mm, so the lock changes between the
+    # 2.6- and the 3.0-mm gauge, detection between the 3.6- and the 4.5-mm one)
+    assert locks == [True, True, True, False, False, False, False]
+    assert detections == [True, True, True, True, True, False, False]
