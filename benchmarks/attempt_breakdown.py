@@ -1,6 +1,6 @@
 """Where a step attempt of the fast path goes (not a test).
 
-    .venv/bin/python benchmarks/attempt_breakdown.py [SCENARIO] [--repeats 15]
+    .venv/bin/python benchmarks/attempt_breakdown.py [SCENARIO] [--design NAME] [--repeats 15]
 
 Builds an instrumented copy of :func:`switchtwin.fast.wmethod.integrate_segment`: the
 same source, compiled with a read of the CPU's cycle counter (``llvm.readcyclecounter``)
@@ -120,9 +120,10 @@ def instrumented(kernel):
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("scenario", nargs="?", default="normal")
+    parser.add_argument("--design", default="repoint")
     parser.add_argument("--repeats", type=int, default=15)
     arguments = parser.parse_args(argv)
-    design, scenario = load_design(), load_scenario(arguments.scenario)
+    design, scenario = load_design(arguments.design), load_scenario(arguments.scenario)
     system = scenario_system(design, scenario)
     settings = SolverSettings(path="fast")
     original = wmethod.integrate_segment

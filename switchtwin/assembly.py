@@ -365,10 +365,11 @@ class Assembly:
         flat = np.array([c for group in unit_con for c in group], dtype=np.int64)
         pairs = set()
         for con in self.connectors:
-            dofs = [2 * p + a for p in con.ports for a in (0, 1)]
+            dofs = [2 * p + a for p in con.ports for a in _axes(con.kind)]
             pairs.update((i, j) for i in dofs for j in dofs)
         for group in unit_con:
-            dofs = [2 * p + a for c in group for p in self.connectors[c].ports for a in (0, 1)]
+            dofs = [2 * p + a for c in group for p in self.connectors[c].ports
+                    for a in _axes(self.connectors[c].kind)]
             pairs.update((i, j) for i in dofs for j in dofs)
         pairs = sorted(pairs)
         rail_active = np.ones(len(bodies), dtype=np.int64)
@@ -426,6 +427,16 @@ class Assembly:
             steps=np.ascontiguousarray(np.asarray(steps, dtype=float).reshape(-1, 2)),
             command_par=np.array([duration, initial], dtype=float),
             cascade=1 if self.cascade_gains is not None else 0)
+
+
+#: Connector kinds that act along y only (their law has no vertical force nor a vertical
+#: derivative): the port-force system leaves out the vertical dof of a port only they use.
+LATERAL_KINDS = ("stock-rail", "stretcher-bar", "back-drive", "drive-rod")
+
+
+def _axes(kind: str) -> tuple[int, ...]:
+    """The port axes a connector of ``kind`` acts along (0: y, 1: z)."""
+    return (0,) if kind in LATERAL_KINDS else (0, 1)
 
 
 def _row(values: tuple[float, ...]) -> tuple[float, ...]:

@@ -271,11 +271,17 @@ def _unit_factor(mu, unit_jac, unit_a, unit_inv, unit_w, d, n):
 @njit(cache=True, error_model="numpy")
 def port_system_index(sw, system, half):
     """Number each port dof in the port-force system (``half``: the representative dofs
-    only); returns the system's size."""
+    only); returns the system's size.  A dof no connector acts along (the vertical of a
+    port whose parts act laterally only: a stock-rail contact, a stretcher bar, a back
+    drive, a drive rod) carries no force at all and is left out (-1)."""
     dof_fold = sw.dof_fold
+    for j in range(system.size):
+        system[j] = -1
+    for q in range(sw.pair_a.size):
+        system[sw.pair_a[q]] = 0
     size = 0
     for j in range(system.size):
-        if half and dof_fold[j] != j:
+        if system[j] < 0 or (half and dof_fold[j] != j):
             system[j] = -1
         else:
             system[j] = size
@@ -314,7 +320,11 @@ def factor(mu, sw, work, fw, half):
             fac[m] = 1.0 / (1.0 + mu * mode_damping[m] + mu * mu * omega2[m])
         dof0, n_rail = rail_dofs[r, 0], rail_dofs[r, 1]
         for j in range(dof0, dof0 + n_rail):
+            if system[j] < 0:           # no force there: its row and column multiply 0
+                continue
             for jj in range(j, dof0 + n_rail):
+                if system[jj] < 0:
+                    continue
                 total = 0.0
                 for k in range(count):
                     total += shape[j, k] * fac[first + k] * shape[jj, k]
@@ -385,7 +395,8 @@ def factor(mu, sw, work, fw, half):
         r = dof_rail[bf]
         dof0, n_rail = rail_dofs[r, 0], rail_dofs[r, 1]
         for jj in range(dof0, dof0 + n_rail):
-            port_a[0, row, system[jj]] -= m * flex[bf, jj]
+            if system[jj] >= 0:
+                port_a[0, row, system[jj]] -= m * flex[bf, jj]
     lu_factor_block(port_a, port_piv, 0, size)
 
 
@@ -442,7 +453,12 @@ def solve(mu, b, z, sw, work, fw, half):
             for j in range(unit_n):
                 total += unit_inv[d, i, j] * local[j]
             y0[d, i] = total
-    # The port system's right-hand side: M U0 + N U0' + the cams' own solutions.
+    # The port system's right-hand side: M U0 + N U0' + the cams' own solutions (its size:
+    # the dofs :func:`port_system_index` numbered).
+    size = 0
+    for j in range(dof_rail.size):
+        if system[j] >= 0:
+            size += 1
     for i in range(size):
         rhs_s[i] = 0.0
     for q in range(pair_a.size):
