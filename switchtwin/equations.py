@@ -547,8 +547,15 @@ def unit_rates(t, d, s, load_torque, sw_cascade, drive_par, gain_par, mode, drif
     current_reading = s[U_I] if powered else 0.0
     rate_p, rate_w, rate_i = 0.0, 0.0, 0.0
     if sw_cascade and not external and gain_par[d, DOL_] > 0.5:
-        # A direct-on-line contactor: the supply in the commanded move's direction.
-        demand = contactor_voltage(gain_par, d, command[2])
+        # A direct-on-line contactor: the supply in the commanded move's direction (a
+        # host's command, where it gives one: towards it from where the output is).
+        direction = command[2]
+        if inputs[d, IN_COMMAND] == inputs[d, IN_COMMAND]:
+            target = inputs[d, IN_COMMAND] + inputs[d, IN_COMMAND_RATE] * (
+                t - inputs[d, IN_COMMAND_TIME])
+            direction = 1.0 if target > angle_reading else -1.0 if target < angle_reading \
+                else 0.0
+        demand = contactor_voltage(gain_par, d, direction)
         if want_jac:
             for i in range(5):
                 for j in range(6):

@@ -308,10 +308,19 @@ class StateEvents:
                     None)
         if step is None or not (self.limited or self.supervised):
             return mode, x, None
-        back = [d for d, side in self.limited.items()
-                if side * (step - float(x[self.system.layout.unit_state[d, CAM_ANGLE]])) < 0.0]
-        supervised = sorted(self.supervised - set(back))
-        self.supervised.clear()
+        angles = x[self.system.layout.unit_state[:, CAM_ANGLE]]
+        return self.rearm_towards(t, mode, x, np.sign(step - angles), supervision=True)
+
+    def rearm_towards(self, t: float, mode, x: NDArray, directions: NDArray,
+                      supervision: bool = False):
+        """Power back at ``t`` each drive a limit switch cut that ``directions`` (per drive:
+        +1, -1, 0; a host's command or voltage, a command step) now moves back inside its
+        travel, and with ``supervision`` each drive its throw-time supervision cut.
+        Returns (mode, x, label or None)."""
+        back = [d for d, side in self.limited.items() if side * directions[d] < 0.0]
+        supervised = sorted(self.supervised - set(back)) if supervision else []
+        if supervision:
+            self.supervised.clear()
         if not back and not supervised:
             return mode, x, None
         powered, engaged = mode.powered.copy(), mode.brake_engaged.copy()
@@ -320,13 +329,12 @@ class StateEvents:
         for d in back:
             del self.limited[d]
             self.returning.add(d)
+        for d in (*back, *supervised):
             powered[d], engaged[d], stuck[d], terminal[d] = True, False, False, 0
             for k in range(5, 8):
                 index = self.system.layout.unit_state[d, k]
                 if index >= 0:
                     x[index] = 0.0
-        for d in supervised:
-            powered[d], engaged[d], stuck[d], terminal[d] = True, False, False, 0
         labels = []
         if back:
             labels.append("limit switch re-armed " + "+".join(self._name(d) for d in back))

@@ -47,6 +47,8 @@ BUNDLED = ("normal", "single-bearer", "bearer1-fails")
 #: The bundled scenarios of a conventional switch moved by a point machine (its bearers
 #: all drive rods): a throw there and back, and the same with a gauge in the gap.
 CONVENTIONAL = ("throw", "gauge-1.5mm", "gauge-3.5mm", "gauge-5mm")
+#: Every bundled scenario's file, by name.
+BUNDLED_FILES = {name: f"{name}.toml" for name in (*BUNDLED, *CONVENTIONAL)}
 FAULT_KINDS = ("power_loss", "cam_jam", "sensor_freeze", "drift")
 #: The keys of each kind of fault.
 FAULT_KEYS = {"power_loss": ("kind", "time_s", "terminal", "bearer", "drives"),
@@ -225,8 +227,7 @@ def parse_scenario(data: dict[str, Any], source: str = "<dict>") -> Scenario:
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """A bundled scenario by name ("normal", ...) or a scenario file by path."""
     data, source = read_toml(name_or_path, "switchtwin.scenarios_data",
-                             {name: f"{name}.toml" for name in (*BUNDLED, *CONVENTIONAL)},
-                             "scenario")
+                             BUNDLED_FILES, "scenario")
     try:
         return parse_scenario(data, source)
     except InputError as error:

@@ -160,6 +160,14 @@ class Stepper:
             self.inputs[:, eq.IN_COMMAND_TIME] = self.time
             self.inputs[:, eq.IN_COMMAND_RATE] = (target - start) / span
             self._pending = None
+        # A limit switch opens the direction of travel only: a command (or a voltage) that
+        # drives a cut drive back inside its travel closes it again.
+        angles = self.state[self.system.layout.unit_state[:, CAM_ANGLE]]
+        towards = (np.sign(self._command_at(self.time + duration) - angles)
+                   if self.input_kind == "commands"
+                   else np.sign(np.nan_to_num(self.inputs[:, eq.IN_VOLTAGE])))
+        self.mode, self.state, _ = self.events.rearm_towards(self.time, self.mode,
+                                                             self.state, towards)
         atol, rtol = self._tolerances
         table, gamma, order = wmethod.W_METHODS[self.settings.method
                                                 if self.settings.method != "auto" else "ros2"]

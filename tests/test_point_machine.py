@@ -270,3 +270,34 @@ def test_gauges_between_the_thresholds_show_where_lock_and_detection_change() ->
     # 2.6- and the 3.0-mm gauge, detection between the 3.6- and the 4.5-mm one)
     assert locks == [True, True, True, False, False, False, False]
     assert detections == [True, True, True, True, True, False, False]
+
+
+def test_a_host_steps_the_point_machine_as_the_whole_run_goes() -> None:
+    """The FMU's stepper on the conventional switch, 1-ms steps, the host commanding the
+    end position (as an interlocking asks for normal or reverse): its end-of-stroke contact
+    closes again for a command back, and the run stays within the FMU's 0.05 deg and
+    0.1 A of the run in one go (measured 0.0016 deg, 0.062 A)."""
+    from switchtwin.stepper import Stepper
+
+    scenario = load_scenario("throw")
+    truth = run_scenario(DESIGN, scenario, SolverSettings(output_step=1e-3),
+                         profiles=False).result
+    stepper = Stepper(DESIGN)
+    times, angles, currents = [], [], []
+    while stepper.time < scenario.duration - 1e-9:
+        t = stepper.time + 1e-3
+        target = 0.0
+        for moment, angle in scenario.commands:
+            if t > moment + 1e-9:
+                target = angle
+        stepper.set_commands(np.array([target]))
+        stepper.step(1e-3)
+        values = stepper.outputs()
+        times.append(stepper.time)
+        angles.append(values["cam_angle"][0])
+        currents.append(values["current"][0])
+    angle = np.interp(times, truth.time, truth.signal("cam_angle", drive="PMM1"))
+    current = np.interp(times, truth.time, truth.signal("current", drive="PMM1"))
+    assert np.rad2deg(np.abs(np.array(angles) - angle).max()) <= 0.05
+    assert np.abs(np.array(currents) - current).max() <= 0.1
+    assert sum(label.startswith("limit switch re-armed") for _, label in stepper.events.log) == 2

@@ -61,7 +61,7 @@ import numpy as np
 from switchtwin.design import BUNDLED as BUNDLED_DESIGNS
 from switchtwin.design import Design, parse_design
 from switchtwin.errors import InputError, UsageError, require_int_range
-from switchtwin.scenarios import BUNDLED as BUNDLED_SCENARIOS
+from switchtwin.scenarios import BUNDLED_FILES as BUNDLED_SCENARIOS
 from switchtwin.scenarios import parse_scenario
 from switchtwin.sweep.names import (
     SCENARIO_PREFIX,
@@ -102,7 +102,7 @@ def read_design_data(name_or_path: str | Path) -> tuple[dict[str, Any], str]:
 def read_scenario_data(name_or_path: str | Path) -> tuple[dict[str, Any], str]:
     """A scenario file's parsed TOML document and its source."""
     return read_toml(name_or_path, "switchtwin.scenarios_data",
-                     {name: f"{name}.toml" for name in BUNDLED_SCENARIOS}, "scenario")
+                     BUNDLED_SCENARIOS, "scenario")
 
 
 def _local(name: str, folder: Path, bundled: Any) -> str:
