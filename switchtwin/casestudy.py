@@ -72,6 +72,7 @@ class ScenarioReport:
     throw_completed: bool
     outcome: str
     loops: LoopSet | None = None
+    headline: str = ""            # the outcome's first sentence (the throw, without notes)
 
     @property
     def passed(self) -> bool:
@@ -717,7 +718,7 @@ def sampled_requirements(loops: SampledLoopSet) -> list[Requirement]:
     rows = [Requirement("sampled closed loop stable", "spectral radius < 1",
                         loops.spectral_radius, "", loops.stable, None, "", PHYSICS, None,
                         f"every loop of the {count} live drive{'s' * (count > 1)}, at "
-                        f"{loops.sampling.position_rate:g} Hz")]
+                        f"{loops.sampling.position_rate:g} Hz", high=1.0)]
     for name, level in loops.levels.items():
         if name == "position":
             continue
@@ -729,7 +730,8 @@ def sampled_requirements(loops: SampledLoopSet) -> list[Requirement]:
             rows.append(Requirement(f"{name} loop {label} margin as sampled",
                                     f"> 0 {unit} (stable)", value, unit, value > 0.0, None,
                                     "", PHYSICS, None,
-                                    f"{drive}, worst of {count}, {rate}, outer loops open"))
+                                    f"{drive}, worst of {count}, {rate}, outer loops open",
+                                    low=0.0))
     return rows
 
 
@@ -777,11 +779,11 @@ def report_scenario(run: ScenarioRun, loops: LoopSet | None = None) -> ScenarioR
         after = next((k + 1 for k, r in enumerate(requirements)
                       if r.name == "disk phase margin"), 0)        # after the loops' rows
         requirements = requirements[:after] + sampled_requirements(loops) + requirements[after:]
-    completed, outcome = _outcome(run, metrics)
-    outcome += _failed_note(run)
+    completed, headline = _outcome(run, metrics)
+    outcome = headline + _failed_note(run)
     return ScenarioReport(run, metrics, requirements,
                           functools.partial(_comparisons, scenario, metrics, shaping, run),
-                          completed, outcome, loops)
+                          completed, outcome, loops, headline)
 
 
 @limited()
@@ -957,6 +959,118 @@ def requirement_name(requirement: Requirement) -> str:
     """A requirement's name without the drive it names (stable across designs)."""
     name = requirement.name
     return name.split(" (")[0] if name.endswith(")") and " (" in name else name
+
+
+# -- the summary: the worst margin to each limit, the headline figures --------------------
+def limit_name(requirement: Requirement) -> str:
+    """The limit a requirement judges, the same for every move: its name without the
+    move's prefix ("return: ") and the drive or detail in brackets."""
+    name = requirement_name(requirement)
+    prefix = f"{requirement.move}: "
+    return name[len(prefix):] if requirement.move and name.startswith(prefix) else name
+
+
+@dataclass(frozen=True)
+class LimitMargin:
+    """The worst of a scenario's rows that judge one limit (:func:`limit_name`), over
+    every move: its margin (:attr:`Requirement.margin`: how far the measured value is
+    inside the limit, in ``unit``; negative outside), the row's value and limit text,
+    the move and drive it is of, and whether every row of the limit passes."""
+
+    name: str
+    limit: str
+    unit: str
+    value: float
+    margin: float | None
+    passed: bool
+    move: str
+    where: str
+    rows: int
+
+
+def worst_margins(requirements: list[Requirement]) -> list[LimitMargin]:
+    """One :class:`LimitMargin` per limit, in the order the requirements first judge it:
+    the row with the least margin (a failed row before any that passes)."""
+    groups: dict[str, list[Requirement]] = {}
+    for requirement in requirements:
+        groups.setdefault(limit_name(requirement), []).append(requirement)
+    out = []
+    for name, rows in groups.items():
+        worst = min(rows, key=lambda r: (r.passed, math.inf if r.margin is None
+                                         else r.margin))
+        out.append(LimitMargin(name, worst.limit, worst.unit, worst.value, worst.margin,
+                               all(r.passed for r in rows), worst.move, worst.where,
+                               len(rows)))
+    return out
+
+
+@dataclass(frozen=True)
+class MoveFigures:
+    """One move's figures: the slowest live drive's settling time from the command and
+    10-90 % rise time [s] (with those drives), the first bearer's lateral position at
+    the move's end [m]."""
+
+    move: str
+    command_time: float
+    settling: float
+    settling_drive: str
+    rise: float
+    rise_drive: str
+    position: float
+
+
+@dataclass(frozen=True)
+class Headline:
+    """The figures an engineer quotes of one scenario's run: each move's times, every
+    drive's peak current [A], the live loops' worst single-loop margins and their disk
+    margins (None without live loops), and the energy drawn from the supply [J] (NaN
+    where the run has no ledger)."""
+
+    moves: tuple[MoveFigures, ...]
+    first_bearer: str
+    peak_current: dict[str, float]
+    gain_margin: tuple[float, str] | None
+    phase_margin: tuple[float, str] | None
+    disk: tuple[float, float] | None
+    drawn: float
+
+
+def headline(report: ScenarioReport) -> Headline:
+    """A scenario's :class:`Headline`, from its metrics, loops and energy ledger."""
+    metrics, design = report.metrics, report.run.design
+    first = design.bearers[0].name
+    moves = []
+    for move in metrics.moves:
+        if not move.step:
+            continue
+        settle = max(move.step, key=lambda d: move.step[d].settling_time)
+        rise = max(move.step, key=lambda d: move.step[d].rise_time)
+        moves.append(MoveFigures(move.move.name, move.move.command_time,
+                                 move.step[settle].settling_time, settle,
+                                 move.step[rise].rise_time, rise, move.position[first]))
+    gain = phase = disk = None
+    loops = report.loops
+    if loops is not None and loops.single:
+        g = min(loops.single, key=lambda d: loops.single[d].gain_margin_db)
+        p = min(loops.single, key=lambda d: loops.single[d].phase_margin_deg)
+        gain = (loops.single[g].gain_margin_db, g)
+        phase = (loops.single[p].phase_margin_deg, p)
+        disk = (loops.disk.gain_margin_db, loops.disk.phase_margin_deg)
+    try:
+        drawn = report.run.result.energy().drawn
+    except InputError:                     # a result read from a file has no ledger
+        drawn = math.nan
+    return Headline(tuple(moves), first, dict(metrics.peak_current), gain, phase, disk, drawn)
+
+
+def motor_constants(design: Design) -> list[tuple[float, float, tuple[str, ...]]]:
+    """The design's motor constants, each pair with the drives that have it: (K_T [N m/A],
+    K_b [V s/rad], drives), in the drives' order."""
+    groups: dict[tuple[float, float], list[str]] = {}
+    for spec in design.drives:
+        p = design.drive_parameters(spec)
+        groups.setdefault((p.torque_constant, p.back_emf_constant), []).append(spec.name)
+    return [(kt, kb, tuple(names)) for (kt, kb), names in groups.items()]
 
 
 @limited()

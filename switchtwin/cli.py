@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
+import shutil
 import sys
 from pathlib import Path
 
@@ -77,11 +79,34 @@ def _save_figure(figure, path: Path) -> Path:
     return path
 
 
+def terminal_width() -> int:
+    """The width to wrap printed text to: $COLUMNS, else the terminal's where standard
+    output is one, else 100 (a pipe, a file); kept within 60-160 columns."""
+    from switchtwin.report import DEFAULT_WIDTH
+
+    columns = os.environ.get("COLUMNS", "")
+    if columns.isdigit():
+        width = int(columns)
+    elif sys.stdout.isatty():
+        width = shutil.get_terminal_size((DEFAULT_WIDTH, 24)).columns
+    else:
+        width = DEFAULT_WIDTH
+    return min(max(width, 60), 160)
+
+
 def _run(arguments: argparse.Namespace) -> int:
     from switchtwin.casestudy import run_case_study, stage_failure
     from switchtwin.design import load_design
     from switchtwin.fast import FastSettings
-    from switchtwin.report import case_study_to_dict, render_case_study
+    from switchtwin.report import (
+        DEFAULT_WIDTH,
+        case_study_to_dict,
+        figure_title,
+        render_brief,
+        render_case_study,
+        render_html,
+        wrap_lines,
+    )
     from switchtwin.scenarios import BUNDLED, load_scenario
     from switchtwin.simulate import SolverSettings
 
@@ -98,8 +123,9 @@ def _run(arguments: argparse.Namespace) -> int:
     if arguments.path == "fast" and not arguments.json:
         from switchtwin.fast import compile_kernels
 
-        print(f"fast-path kernels ready in {compile_kernels():.2f} s (compiled once per "
-              f"machine, then loaded from Numba's cache)", flush=True)
+        print(f"switchtwin: fast-path kernels ready in {compile_kernels():.2f} s (compiled "
+              f"once per machine, then loaded from Numba's cache)", file=sys.stderr,
+              flush=True)
     study = run_case_study(design, scenarios, settings, sweep=not arguments.no_sweep,
                            controllers=not arguments.scenario, brake_variant=True)
     if arguments.assumed_sensitivity:
@@ -109,6 +135,7 @@ def _run(arguments: argparse.Namespace) -> int:
             arguments.design, names, settings))
     out = Path(arguments.out)
     written, failures = [], list(study.failures)
+    figures: list[tuple[str, Path]] = []        # (title, file) of each figure written
 
     def attempt(scenario: str | None, stage: str, work) -> None:
         """Write one file; a failure is reported with its scenario and stage, and the
@@ -128,30 +155,45 @@ def _run(arguments: argparse.Namespace) -> int:
             path = out / "results" / f"{name}.{suffix}"
             attempt(name, f"export {path.name}", lambda w=write, p=path: w(p))
     if not arguments.no_plot:
-        from switchtwin.plots import controllers_figure, margins_figure, run_figure
+        from switchtwin import plots
+
+        def figure(scenario: str | None, stem: str, title: str, draw) -> None:
+            def work() -> Path:
+                path = _save_figure(draw(), out / f"{stem}.png")
+                figures.append((title, path))
+                return path
+
+            attempt(scenario, f"figure {stem}.png", work)
 
         for report, name in runs:
             scenario = report.run.scenario
             stem = SCENARIO_FIGURES.get(scenario.name, f"fig_{scenario.name}")
             if report is study.brake_failure:
                 stem += "_brake"
-            title = f"{scenario.name}: {scenario.description}"
-            attempt(name, f"figure {stem}.png",
-                    lambda r=report, t=title, s=stem: _save_figure(run_figure(r.run.result, t),
-                                                                   out / f"{s}.png"))
+            title = figure_title(study, report)
+            figure(name, stem, title, lambda r=report, t=title: plots.run_figure(
+                r.run.result, t, plots.run_marks(r)))
         if study.controllers:
-            attempt(None, "figure fig08_controllers.png",
-                    lambda: _save_figure(controllers_figure(study.controllers),
-                                         out / "fig08_controllers.png"))
+            drive = study.design.drive_names[0]
+            figure(None, "fig08_controllers",
+                   f"{study.design.name}: each controller on the forward throw, {drive}",
+                   lambda: plots.controllers_figure(study.controllers, drive,
+                                                    study.design.name))
         if study.margins is not None:
-            attempt(None, "figure fig09_margins.png",
-                    lambda: _save_figure(margins_figure(study.margins),
-                                         out / "fig09_margins.png"))
+            figure(None, "fig09_margins",
+                   f"{study.design.name}: loop of {study.margins.drive}'s position "
+                   f"controller, cams at {study.margins.angle_deg:g} deg",
+                   lambda: plots.margins_figure(study.margins))
     study = dataclasses.replace(study, failures=tuple(failures))
     reported: list = []                          # a scenario's section that cannot be made
     text = render_case_study(study, reported)
     data = case_study_to_dict(study, reported)
     failures += [f for f in reported if f not in failures]
+    width = terminal_width()
+    if arguments.verbose:                        # the full report, at this width
+        shown = text if width == DEFAULT_WIDTH else render_case_study(study, [], width)
+    else:
+        shown = render_brief(study, reported, width)
     data["files"] = [str(path) for path in written]
     if arguments.check_accuracy is not None:
         from switchtwin.accuracy import check_accuracy, describe
@@ -164,17 +206,29 @@ def _run(arguments: argparse.Namespace) -> int:
                 failures.append(stage_failure(report.run.scenario.name, "accuracy check",
                                               error))
         data["accuracy"] = [dataclasses.asdict(check) for check in checks]
-        text += "\n\nAccuracy (each run again at tighter tolerances):\n" + "\n".join(
-            "  " + describe(check) for check in checks)
+        accuracy = ["", "Accuracy (each run again at tighter tolerances):",
+                    *("  " + describe(check) for check in checks)]
+        text += "\n" + "\n".join(wrap_lines(accuracy, DEFAULT_WIDTH))
+        shown += "\n" + "\n".join(wrap_lines(accuracy, width))
     attempt(None, "export report.txt",
             lambda: write_atomic(out / "report.txt", lambda name: Path(name).write_text(text)))
     attempt(None, "export report.json", lambda: write_atomic(
         out / "report.json", lambda name: Path(name).write_text(json.dumps(data, indent=2))))
+    attempt(None, "export report.html", lambda: write_atomic(
+        out / "report.html", lambda name: Path(name).write_text(render_html(
+            study, text, [(title, path.read_bytes()) for title, path in figures],
+            failures))))
     if arguments.json:
         print(json.dumps(data, indent=2))
     else:
-        print(text)
-        print(f"\nWritten to {out}/: " + ", ".join(str(p.relative_to(out)) for p in written))
+        print(shown)
+        if not arguments.verbose:
+            print("\n" + "\n".join(wrap_lines([
+                f"The full detail (every requirement of every move, the live loops, the "
+                f"energy ledgers, the notes) is in {out}/report.txt, report.html (with the "
+                f"figures) and report.json; --verbose prints it."], width)))
+        print("\n" + "\n".join(wrap_lines([f"Written to {out}/: " + ", ".join(
+            str(p.relative_to(out)) for p in written)], width)))
     for failure in failures:
         print(f"switchtwin: error: {failure.describe()}", file=sys.stderr)
     if any(failure.bad_input for failure in failures):
@@ -458,6 +512,10 @@ def build_parser() -> argparse.ArgumentParser:
                      "moved")
     run.add_argument("--output-step", type=float, default=2e-3,
                      help="sampling step of the results [s] (default 0.002)")
+    run.add_argument("--verbose", action="store_true",
+                     help="print the full report (every requirement of every move, the live "
+                     "loops, the energy ledgers, the notes), as report.txt holds it; by "
+                     "default the summary and the tables over every scenario")
     run.add_argument("--assumed-sensitivity", action="store_true",
                      help="also run each assumed value of the design file at x0.1 and x10 "
                      "on every scenario and report which verdicts flip (extra runs and "

@@ -283,7 +283,8 @@ class Requirement:
     """One requirement checked: name, limit text, our value, pass, the paper's value;
     ``move`` it judges ("" for the run or the loops), ``decided_by`` ("command": set by
     the chosen command; "physics": by the model), the command's own figure where it has
-    one, and ``where`` (the drive or loops the value is of)."""
+    one, ``where`` (the drive or loops the value is of), and the bounds the value must lie
+    within, ``low`` and ``high`` (None: no bound on that side; in ``unit``)."""
 
     name: str
     limit: str
@@ -295,6 +296,17 @@ class Requirement:
     decided_by: str = PHYSICS
     command: float | None = None
     where: str = ""
+    low: float | None = None
+    high: float | None = None
+
+    @property
+    def margin(self) -> float | None:
+        """How far ``value`` is inside its bounds ``low`` / ``high`` (the numbers of
+        ``limit``, in ``unit``): the distance to the nearer one, negative outside; None
+        for a requirement without numeric bounds."""
+        sides = [self.value - self.low] if self.low is not None else []
+        sides += [self.high - self.value] if self.high is not None else []
+        return min(sides) if sides else None
 
 
 def margin_requirements(loops: Any, requirements: dict[str, float],
@@ -311,20 +323,22 @@ def margin_requirements(loops: Any, requirements: dict[str, float],
     rows.append(Requirement("phase margin", f"> {requirements['phase_margin_deg_min']:g} deg",
                             phase, "deg", phase > requirements["phase_margin_deg_min"],
                             paper.get("phase_margin"),
-                            where=f"{phase_drive}, worst of {count}, each alone"))
+                            where=f"{phase_drive}, worst of {count}, each alone",
+                            low=requirements["phase_margin_deg_min"]))
     rows.append(Requirement("gain margin", f"> {requirements['gain_margin_db_min']:g} dB",
                             gain, "dB", gain > requirements["gain_margin_db_min"],
                             paper.get("gain_margin"),
-                            where=f"{gain_drive}, worst of {count}, each alone"))
+                            where=f"{gain_drive}, worst of {count}, each alone",
+                            low=requirements["gain_margin_db_min"]))
     disk = loops.disk
     rows.append(Requirement("disk gain margin", f"> {DISK_GAIN_MARGIN_DB_MIN:g} dB",
                             disk.gain_margin_db, "dB",
                             disk.gain_margin_db > DISK_GAIN_MARGIN_DB_MIN, None,
-                            where=f"all {count} at once"))
+                            where=f"all {count} at once", low=DISK_GAIN_MARGIN_DB_MIN))
     rows.append(Requirement("disk phase margin", f"> {DISK_PHASE_MARGIN_DEG_MIN:.1f} deg",
                             disk.phase_margin_deg, "deg",
                             disk.phase_margin_deg > DISK_PHASE_MARGIN_DEG_MIN, None,
-                            where=f"all {count} at once"))
+                            where=f"all {count} at once", low=DISK_PHASE_MARGIN_DEG_MIN))
     return rows
 
 
@@ -355,23 +369,26 @@ def _move_rows(move: MoveMetrics, requirements: dict[str, float],
             Requirement(f"{prefix}rise time (10-90 %)", f"< {requirements['rise_time_s_max']:g} s",
                         rise, "s", rise < requirements["rise_time_s_max"],
                         given.get("rise_time"), name, COMMAND, move.command.rise_time,
-                        rise_drive),
+                        rise_drive, high=requirements["rise_time_s_max"]),
             Requirement(f"{prefix}settling time (2 % band, from the command)",
                         f"< {requirements['settling_time_s_max']:g} s", settling, "s",
                         settling < requirements["settling_time_s_max"], given.get("settling"),
-                        name, COMMAND, move.command.settling_time, settle_drive),
+                        name, COMMAND, move.command.settling_time, settle_drive,
+                        high=requirements["settling_time_s_max"]),
             Requirement(f"{prefix}overshoot", f"< {requirements['overshoot_percent_max']:g} %",
                         overshoot, "%", overshoot < requirements["overshoot_percent_max"], None,
-                        name, PHYSICS, move.command.overshoot_percent, over_drive),
+                        name, PHYSICS, move.command.overshoot_percent, over_drive,
+                        high=requirements["overshoot_percent_max"]),
             Requirement(f"{prefix}tracking error", f"< {band:.1f} deg", tracking, "deg",
-                        tracking < band, None, name, PHYSICS, 0.0, track_drive),
+                        tracking < band, None, name, PHYSICS, 0.0, track_drive, high=band),
         ]
     for bearer, clearance in required_clearance.items():
         if clearance > 0.0:
             lift = move.lift[bearer]
             rows.append(Requirement(f"{prefix}lift at {bearer}", f"> {1e3 * clearance:.1f} mm",
                                     1e3 * lift, "mm", lift > clearance,
-                                    given.get(f"lift_{bearer}"), name, PHYSICS))
+                                    given.get(f"lift_{bearer}"), name, PHYSICS,
+                                    low=1e3 * clearance))
     first = next(iter(cam_throw))
     reached = move.position[first]
     wanted = cam_throw[first] * (1 - np.cos(move.move.target)) / 2
@@ -379,12 +396,14 @@ def _move_rows(move: MoveMetrics, requirements: dict[str, float],
     rows.append(Requirement(f"{prefix}{label} at {first}", f"{1e3 * wanted:.1f} +- "
                             f"{1e3 * THROW_TOLERANCE:g} mm", 1e3 * reached, "mm",
                             abs(reached - wanted) <= THROW_TOLERANCE, given.get("throw"),
-                            name, PHYSICS))
+                            name, PHYSICS, low=1e3 * (wanted - THROW_TOLERANCE),
+                            high=1e3 * (wanted + THROW_TOLERANCE)))
     if move.level is not None:
         level = move.level[first]
         rows.append(Requirement(f"{prefix}level at {first} (on its deck)",
                                 f"0.0 +- {1e3 * LEVEL_TOLERANCE:g} mm", 1e3 * level, "mm",
-                                abs(level) <= LEVEL_TOLERANCE, None, name, PHYSICS))
+                                abs(level) <= LEVEL_TOLERANCE, None, name, PHYSICS,
+                                low=-1e3 * LEVEL_TOLERANCE, high=1e3 * LEVEL_TOLERANCE))
     for bearer, ratio in (shape or {}).items():
         if bearer == first or bearer not in move.position:
             continue
@@ -393,12 +412,13 @@ def _move_rows(move: MoveMetrics, requirements: dict[str, float],
         rows.append(Requirement(f"{prefix}{bearer} on the rail's shape",
                                 f"{1e3 * on_shape:.1f} +- {1e3 * SHAPE_TOLERANCE:g} mm",
                                 1e3 * at, "mm", abs(at - on_shape) <= SHAPE_TOLERANCE, None,
-                                name, PHYSICS))
+                                name, PHYSICS, low=1e3 * (on_shape - SHAPE_TOLERANCE),
+                                high=1e3 * (on_shape + SHAPE_TOLERANCE)))
     if move.seating is not None:
         where, load = move.seating
         rows.append(Requirement(f"{prefix}seated: least deck or support load",
                                 f"> {SEATED_LOAD:g} N", load, "N", load > SEATED_LOAD, None,
-                                name, PHYSICS, None, where))
+                                name, PHYSICS, None, where, low=SEATED_LOAD))
     return rows
 
 
@@ -425,7 +445,8 @@ def check_requirements(metrics: ThrowMetrics, requirements: dict[str, float],
     rows.append(Requirement(f"peak motor current ({peak_drive})",
                             f"< {requirements['motor_current_A_max']:g} A", peak, "A",
                             peak < requirements["motor_current_A_max"],
-                            paper.get("peak_current"), "", PHYSICS, None, peak_drive))
+                            paper.get("peak_current"), "", PHYSICS, None, peak_drive,
+                            high=requirements["motor_current_A_max"]))
     for move in moves[1:]:
         rows += _move_rows(move, requirements, required_clearance, cam_throw, paper, shape)
     return rows

@@ -6,6 +6,8 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+from dataclasses import dataclass
+
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
@@ -40,11 +42,82 @@ def rail_validation_figure(report: ValidationReport) -> Figure:
     return figure
 
 
-def run_figure(result: Result, title: str = "") -> Figure:
-    """One run: cam angles, motor currents, and the first rail's displacement at its
-    bearers."""
+@dataclass(frozen=True)
+class RunMarks:
+    """What a run figure draws beside the signals, from the run's scenario and its
+    requirement checks: the command instants and the fault instants (time [s], label),
+    the shaped command [rad] on the result's time, the tracking limit of each move
+    (start, end [s], band [deg]), each move's settling deadline [s], the current limit
+    [A], each bearer's least lift during a move (bearer, start, end [s], limit [mm]) and
+    the targets at a move's end (axis "lateral" or "vertical", bearer, time [s], low,
+    high [mm])."""
+
+    commands: tuple[tuple[float, str], ...] = ()
+    faults: tuple[tuple[float, str], ...] = ()
+    command: np.ndarray | None = None
+    tracking: tuple[tuple[float, float, float], ...] = ()
+    settling: tuple[float, ...] = ()
+    current_limit: float | None = None
+    lifts: tuple[tuple[str, float, float, float], ...] = ()
+    targets: tuple[tuple[str, str, float, float, float], ...] = ()
+
+
+def _bearer_of(name: str, bearers: list[str]) -> str | None:
+    """The bearer a limit's name is about ("lift at B2", "B3 on the rail's shape")."""
+    for bearer in sorted(bearers, key=len, reverse=True):
+        if name.endswith(f" at {bearer}") or name.startswith(f"{bearer} on "):
+            return bearer
+    return None
+
+
+def run_marks(report) -> RunMarks:
+    """The :class:`RunMarks` of a scenario's report (a
+    :class:`switchtwin.casestudy.ScenarioReport`): its scenario's commands and faults,
+    and the limits its requirements were judged against (their own bounds)."""
+    from switchtwin.casestudy import limit_name
+    from switchtwin.control.command import SigmoidCommand
+    from switchtwin.report import fault_text
+
+    run = report.run
+    scenario, design, result = run.scenario, run.design, run.result
+    commands, previous = [], 0.0
+    for moment, angle in scenario.commands:
+        commands.append((moment, f"command {np.rad2deg(previous):g} -> "
+                                 f"{np.rad2deg(angle):g} deg"))
+        previous = angle
+    faults = tuple((f.time, fault_text(f, design)) for f in scenario.faults)
+    shaping = design.controller(run.controller).command_duration
+    command = SigmoidCommand(scenario.commands, shaping)(result.time)
+    moves = {m.move.name: m.move for m in report.metrics.moves}
+    tracking, settling, lifts, targets = [], [], [], []
+    current = None
+    bearers = list(result.bearers)
+    for r in report.requirements:
+        name, move = limit_name(r), moves.get(r.move)
+        bearer = _bearer_of(name, bearers)
+        if r.unit == "A" and r.high is not None:
+            current = r.high
+        elif move is None:
+            continue
+        elif name == "tracking error" and r.high is not None:
+            tracking.append((move.command_time, move.window_end, r.high))
+        elif name == "settling time" and r.high is not None:
+            settling.append(move.command_time + r.high)
+        elif bearer is not None and name.startswith("lift at ") and r.low is not None:
+            lifts.append((bearer, move.command_time, move.window_end, r.low))
+        elif bearer is not None and r.low is not None and r.high is not None:
+            axis = "vertical" if name.startswith("level at ") else "lateral"
+            targets.append((axis, bearer, move.window_end, r.low, r.high))
+    return RunMarks(tuple(commands), faults, command, tuple(tracking), tuple(settling),
+                    current, tuple(lifts), tuple(targets))
+
+
+def run_figure(result: Result, title: str = "", marks: RunMarks | None = None) -> Figure:
+    """One run: cam angles, motor currents, and every rail's lateral and vertical
+    displacement at its bearers (one line style per rail); with ``marks``, the shaped
+    command, the requirement limits, and the command and fault instants."""
     time = result.time
-    figure, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True, constrained_layout=True)
+    figure, axes = plt.subplots(2, 2, figsize=(11, 7.4), sharex=True, constrained_layout=True)
     (angles, currents), (lateral, vertical) = axes
     styles = ("-", "--", ":", "-.")
     for index, drive in enumerate(result.drives):
@@ -52,42 +125,94 @@ def run_figure(result: Result, title: str = "") -> Figure:
         angles.plot(time, np.rad2deg(result.signal("cam_angle", drive=drive)), style,
                     label=drive)
         currents.plot(time, result.signal("current", drive=drive), style, label=drive)
-    rail = result._label_list("rail")[0]
-    for bearer in result.bearers:
-        y = result.signal("lateral", bearer=bearer, rail=rail)
-        if np.isnan(y[0]):
-            continue
-        lateral.plot(time, 1e3 * y, label=bearer)
-        vertical.plot(time, 1e3 * result.signal("vertical", bearer=bearer, rail=rail),
-                      label=bearer)
+    rails = result._label_list("rail")
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    colour = {b: colours[k % len(colours)] for k, b in enumerate(result.bearers)}
+    for k, rail in enumerate(rails):
+        for bearer in result.bearers:
+            y = result.signal("lateral", bearer=bearer, rail=rail)
+            if np.isnan(y[0]):
+                continue
+            style = dict(color=colour[bearer], ls=styles[k % 4], lw=1.3 if k == 0 else 1.0)
+            lateral.plot(time, 1e3 * y, label=f"{bearer} {rail}", **style)
+            vertical.plot(time, 1e3 * result.signal("vertical", bearer=bearer, rail=rail),
+                          label=f"{bearer} {rail}", **style)
+    rail_names = ", ".join(f"{rail} {'solid' if k == 0 else 'dashed' if k == 1 else styles[k % 4]}"
+                           for k, rail in enumerate(rails))
     angles.set_ylabel("cam angle [deg]")
     currents.set_ylabel("armature current [A]")
-    lateral.set_ylabel(f"rail {rail} lateral at bearer [mm]")
-    vertical.set_ylabel(f"rail {rail} vertical at bearer [mm]")
+    lateral.set_ylabel(f"lateral at bearer [mm] (rail {rail_names})")
+    vertical.set_ylabel(f"vertical at bearer [mm] (rail {rail_names})")
+    if marks is not None:
+        _draw_marks(marks, time, angles, currents, lateral, vertical, colour)
     for axis in axes.ravel():
         axis.grid(True, alpha=0.3)
-        axis.legend(fontsize=7, ncol=3)
+        axis.legend(fontsize=6.5, ncol=3)
     for axis in axes[1]:
         axis.set_xlabel("time [s]")
     figure.suptitle(title or f"{result.attrs.get('design', '')}: "
-                    f"faults {result.attrs.get('faults', 'none')}")
+                    f"faults {result.attrs.get('faults', 'none')}", fontsize=10)
     return figure
 
 
-def controllers_figure(rows) -> Figure:
-    """Paper Fig. 8: the first drive's cam angle and current for each controller."""
+def _draw_marks(marks: RunMarks, time: np.ndarray, angles, currents, lateral, vertical,
+                colour: dict[str, str]) -> None:
+    """The requirement limits, the shaped command, the command and fault instants."""
+    if marks.command is not None:
+        angles.plot(time, np.rad2deg(marks.command), color="k", lw=0.8, ls=(0, (4, 2)),
+                    label="shaped command")
+        for k, (start, end, band) in enumerate(marks.tracking):
+            inside = (time >= start) & (time <= end)
+            command = np.rad2deg(marks.command[inside])
+            angles.fill_between(time[inside], command - band, command + band, color="k",
+                                alpha=0.12, lw=0,
+                                label=f"tracking limit +-{band:.3g} deg" if k == 0 else None)
+    for k, moment in enumerate(marks.settling):
+        angles.axvline(moment, color="tab:purple", lw=0.9, ls=(0, (1, 2)),
+                       label="settling limit" if k == 0 else None)
+    if marks.current_limit is not None:
+        for sign in (1.0, -1.0):
+            currents.axhline(sign * marks.current_limit, color="tab:red", lw=1.0, ls="--",
+                             label=f"current limit +-{marks.current_limit:g} A"
+                             if sign > 0 else None)
+    seen: set[str] = set()
+    for bearer, start, end, low in marks.lifts:
+        vertical.hlines(low, start, end, colors=colour.get(bearer, "k"), linestyles=":",
+                        lw=1.2, label=f"{bearer} lift limit {low:g} mm"
+                        if bearer not in seen else None)
+        seen.add(bearer)
+    labelled = False
+    for axis_name, bearer, moment, low, high in marks.targets:
+        axis = lateral if axis_name == "lateral" else vertical
+        axis.errorbar(moment, 0.5 * (low + high), yerr=0.5 * (high - low), fmt="none",
+                      ecolor=colour.get(bearer, "k"), elinewidth=2.0, capsize=5,
+                      label=None if labelled else "target at the move's end")
+        labelled = True
+    for axis in (angles, currents, lateral, vertical):
+        for moment, label in marks.commands:
+            axis.axvline(moment, color="0.45", lw=0.8, ls=":",
+                         label=f"{label} at {moment:g} s" if axis is angles else None)
+        for moment, label in marks.faults:
+            axis.axvline(moment, color="tab:red", lw=1.0, ls="-.",
+                         label=label if axis is angles else None)
+
+
+def controllers_figure(rows, drive: str = "B1M1", design: str = "") -> Figure:
+    """Paper Fig. 8: the first drive's (``drive``) cam angle and current for each
+    controller."""
     figure, (angles, currents) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True,
                                               constrained_layout=True)
     for row in rows:
         angles.plot(row.time, np.rad2deg(row.angle), label=row.name)
         currents.plot(row.time, row.current, label=row.name)
-    angles.set_ylabel("B1M1 cam angle [deg]")
-    currents.set_ylabel("B1M1 current [A]")
+    angles.set_ylabel(f"{drive} cam angle [deg]")
+    currents.set_ylabel(f"{drive} current [A]")
     currents.set_xlabel("time [s]")
     for axis in (angles, currents):
         axis.grid(True, alpha=0.3)
         axis.legend()
-    figure.suptitle("Dynamic performance of the controllers (paper Fig. 8)")
+    figure.suptitle(f"{design + ': ' if design else ''}each controller on the 0 -> 180 deg "
+                    f"throw, {drive} (paper Fig. 8)")
     return figure
 
 

@@ -1,15 +1,32 @@
-"""Rendering of reports: terminal text and JSON-ready dictionaries."""
+"""Rendering of reports: terminal text, JSON-ready dictionaries and a self-contained HTML
+page.
+
+The main job's report (:func:`render_case_study`) starts with its answer
+(:func:`render_summary`: each scenario's verdict, the worst margin to each limit, the
+headline figures), then the detail; :func:`render_brief` is what ``switchtwin run``
+prints without ``--verbose``: the summary and the tables over every scenario.  Prose is
+wrapped to a width; tables keep their rows (a cell of a named column wraps, and a table
+still too wide is split into column groups).
+"""
 
 from __future__ import annotations
 
+import base64
+import contextlib
 import dataclasses
+import html
 import math
+import re
+import textwrap
 from typing import Any
 
 import numpy as np
 
 from switchtwin.reference import paper_tables
 from switchtwin.validation import ValidationReport
+
+#: Width of the report's lines when none is given (a file, a pipe) [characters].
+DEFAULT_WIDTH = 100
 
 
 def _plain(value: Any) -> Any:
@@ -41,12 +58,90 @@ def validation_to_dict(report: ValidationReport) -> dict[str, Any]:
     return _plain(data)
 
 
-def _table(header: list[str], rows: list[list[str]]) -> list[str]:
-    widths = [max(len(header[i]), *(len(r[i]) for r in rows)) for i in range(len(header))]
-    line = "  ".join(h.rjust(w) for h, w in zip(header, widths, strict=True))
-    out = [line, "-" * len(line)]
-    out += ["  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in rows]
+class Pre(str):
+    """A line laid out as it is (a table's row): :func:`wrap_lines` leaves it alone."""
+
+    __slots__ = ()
+
+
+def indent(lines: list[str], prefix: str = "  ") -> list[str]:
+    """``lines`` with ``prefix`` before each, a table's rows still marked :class:`Pre`."""
+    return [Pre(prefix + line) if isinstance(line, Pre) else prefix + line for line in lines]
+
+
+def wrap_lines(lines: list[str], width: int) -> list[str]:
+    """Each prose line longer than ``width`` wrapped at spaces, its continuation indented
+    four more than its first line; :class:`Pre` lines (tables) are kept."""
+    out: list[str] = []
+    for line in lines:
+        if isinstance(line, Pre) or len(line) <= width:
+            out.append(line)
+            continue
+        lead = " " * (len(line) - len(line.lstrip(" ")))
+        out += textwrap.wrap(line.lstrip(" "), width, initial_indent=lead,
+                             subsequent_indent=lead + "    ", break_long_words=False,
+                             break_on_hyphens=False) or [line]
     return out
+
+
+def _width_of(header: list[str], rows: list[list[str]], column: int) -> int:
+    return max([len(part) for part in header[column].split("\n")]
+               + [len(row[column]) for row in rows])
+
+
+def _layout(header: list[str], rows: list[list[str]], align: str) -> list[str]:
+    """Header (a cell may hold several lines, split at newlines), rule and rows."""
+    widths = [_width_of(header, rows, i) for i in range(len(header))]
+    heads = [h.split("\n") for h in header]
+    depth = max(len(h) for h in heads)
+    heads = [[""] * (depth - len(h)) + h for h in heads]
+
+    def line(cells: list[str]) -> Pre:
+        return Pre("  ".join(c.ljust(w) if a == "l" else c.rjust(w)
+                             for c, w, a in zip(cells, widths, align, strict=True)).rstrip())
+
+    out = [line([h[k] for h in heads]) for k in range(depth)]
+    out.append(Pre("-" * (sum(widths) + 2 * (len(widths) - 1))))
+    return out + [line(row) for row in rows]
+
+
+def _table(header: list[str], rows: list[list[str]], width: int | None = None,
+           align: str | None = None, wrap: int | None = None, keep: int = 1) -> list[str]:
+    """A text table (:class:`Pre` lines): cells right-aligned, or as ``align`` says per
+    column ("l" or "r").  With a ``width``: the cells of column ``wrap`` are wrapped
+    onto more rows to fit it, and a table still wider is split into column groups, each
+    with the first ``keep`` columns again."""
+    count = len(header)
+    align = align or "r" * count
+    rows = [list(row) for row in rows]
+    if width is not None and wrap is not None:
+        others = sum(_width_of(header, rows, i) for i in range(count) if i != wrap)
+        room = width - others - 2 * (count - 1)
+        if _width_of(header, rows, wrap) > room >= 12:
+            wrapped = []
+            for row in rows:
+                pieces = textwrap.wrap(row[wrap], room, subsequent_indent=" ",
+                                       break_long_words=False, break_on_hyphens=False) or [""]
+                wrapped.append([*row[:wrap], pieces[0], *row[wrap + 1:]])
+                wrapped += [[""] * wrap + [piece] + [""] * (count - wrap - 1)
+                            for piece in pieces[1:]]
+            rows = wrapped
+    lines = _layout(header, rows, align)
+    if width is None or max(len(line) for line in lines) <= width or count <= keep + 1:
+        return lines
+    groups: list[list[int]] = [[]]
+    fixed = sum(_width_of(header, rows, i) + 2 for i in range(keep))
+    for column in range(keep, count):
+        used = fixed + sum(_width_of(header, rows, i) + 2 for i in groups[-1])
+        if groups[-1] and used + _width_of(header, rows, column) > width:
+            groups.append([])
+        groups[-1].append(column)
+    out: list[str] = []
+    for group in groups:
+        chosen = list(range(keep)) + group
+        out += [*_layout([header[i] for i in chosen], [[row[i] for i in chosen] for row in rows],
+                         "".join(align[i] for i in chosen)), Pre("")]
+    return out[:-1]
 
 
 def render_validation(report: ValidationReport) -> str:
@@ -190,22 +285,32 @@ def sampling_summary(sampling) -> str:
     return (f"{rates}; {', '.join(readings)}; delay {1e3 * sampling.delay:g} ms")
 
 
-def render_requirements(requirements) -> list[str]:
-    """The requirement table: what each judges, our figure, the command's own figure where
-    it has one, and whether the chosen command or the physics sets it."""
+def render_requirements(requirements, width: int | None = None) -> list[str]:
+    """The requirement table: what each judges, our figure, how far inside its limit it
+    is (the margin, in its unit; negative outside), the command's own figure where it has
+    one, and whether the chosen command or the physics sets it."""
     rows = [[r.name + (f" ({r.where})" if r.where and r.where not in r.name else ""),
-             r.limit, f"{_format(r.value)} {r.unit}",
+             r.limit, f"{_format(r.value)} {r.unit}".rstrip(), _signed(r.margin),
              "-" if r.command is None else _format(r.command),
              r.decided_by, "pass" if r.passed else "FAIL", _format(r.paper)]
             for r in requirements]
-    lines = _table(["requirement", "limit", "ours", "command alone", "set by", "check",
-                    "paper"], rows)
+    lines = _table(["requirement", "limit", "ours", "margin", "command\nalone", "set by",
+                    "check", "paper"], rows, width, "lrrrrlrr", wrap=0)
     lines.append("set by: command = the shaped command's own figure, reproduced by any drive "
                  "that tracks it (see the tracking error); physics = decided by the model")
     return lines
 
 
-def render_sensitivity(sensitivity) -> list[str]:
+def _signed(value: float | None) -> str:
+    """A margin with its sign: two decimals, or two significant digits below 0.1."""
+    if value is None:
+        return "-"
+    if not math.isfinite(value):
+        return str(value)
+    return f"{value:+.2f}" if abs(value) >= 0.1 or value == 0.0 else f"{value:+.2g}"
+
+
+def render_sensitivity(sensitivity, width: int | None = None) -> list[str]:
     """The assumed values at each factor: which verdicts flip, per scenario."""
     lines = [f"Sensitivity of the verdicts to the design file's assumed values "
              f"({sensitivity.runs} runs, {sensitivity.wall_s:.0f} s): each value scaled, "
@@ -224,7 +329,7 @@ def render_sensitivity(sensitivity) -> list[str]:
             flips = "none"
         rows.append([r.label, f"x{r.factor:g}", values, r.scenario, flips])
     lines += _table(["assumed value", "factor", "values", "scenario", "verdicts that flip"],
-                    rows)
+                    rows, width, "lrlll", wrap=4)
     bounds = sorted({f"{r.label}: {r.bound}" for r in sensitivity.rows if r.bound})
     if bounds:
         lines.append("bounded by the design's validator: " + "; ".join(bounds))
@@ -246,74 +351,321 @@ def render_failures(failures) -> list[str]:
             *(f"  {failure.describe()}" for failure in failures), ""]
 
 
-def render_case_study(study, failures: list | None = None) -> str:
-    """The main job's report as terminal text.  A scenario whose section cannot be made
-    (its comparisons or ledger fail) says so in place and is added to ``failures``
-    (a list, given to collect them), listed with ``study.failures`` before the verdict."""
+# -- what a run was, in words made from its design and scenario ---------------------------
+def _and(names) -> str:
+    names = list(names)
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+
+
+def fault_text(fault, design) -> str:
+    """A fault as this design meets it: the drives a bearer's power loss cuts, by name."""
+    if hasattr(fault, "drive_names"):
+        drives = fault.drive_names(design)
+        who = (f"{fault.bearer} ({'+'.join(drives)})" if fault.bearer is not None
+               else "+".join(drives))
+        verb = "loses" if fault.bearer is not None or len(drives) == 1 else "lose"
+        circuit = "" if fault.terminal == "open" else f", {fault.terminal} terminals"
+        return f"{who} {verb} power at {fault.time:g} s{circuit}"
+    return fault.describe()
+
+
+def describe_run(run) -> str:
+    """What a scenario's run did on its design, from both: the bearers powered, each
+    commanded move, each fault (with the drives it cuts), the duration and controller."""
+    design, scenario = run.design, run.scenario
+    names = [b.name for b in design.bearers]
+    powered = scenario.powered(design)
+    unpowered = [b for b in names if b not in powered]
+    power = (f"every bearer powered ({_and(names)})" if not unpowered else
+             f"{_and(powered)} powered, {_and(unpowered)} unpowered" if powered
+             else "no bearer powered")
+    moves, previous = [], 0.0
+    for moment, angle in scenario.commands:
+        moves.append(f"{math.degrees(previous):g} -> {math.degrees(angle):g} deg at "
+                     f"{moment:g} s")
+        previous = angle
+    parts = [power, ", ".join(moves), *(fault_text(f, design) for f in scenario.faults)]
+    tail = f"{scenario.duration:g} s, controller {run.controller}"
+    if design.brake:
+        tail += ", holding brakes on power loss"
+    return "; ".join([*parts, tail])
+
+
+def run_label(study, report) -> str:
+    """A run's name in the report: its scenario's, "(brake)" after the brake variant's."""
+    name = report.run.scenario.name
+    return f"{name} (brake)" if report is study.brake_failure else name
+
+
+def figure_title(study, report, width: int = 110) -> str:
+    """A run figure's title, from this run: the scenario's own description, then what it
+    did on this design (:func:`describe_run`) and its verdict."""
+    run = report.run
+    first = f"{run_label(study, report)}: {run.scenario.description}"
+    second = (f"{run.design.name}: {describe_run(run)}. "
+              f"{'PASS' if report.passed else 'FAIL'}: {report.headline or report.outcome}")
+    return "\n".join(textwrap.fill(line, width, break_on_hyphens=False)
+                     for line in (first, second))
+
+
+def _runs(study) -> list:
+    return study.scenarios + ([study.brake_failure] if study.brake_failure else [])
+
+
+def verdict(study, failures: list) -> str:
+    """The run's one-line verdict: every requirement passes, some fail, or a stage
+    failed; with the scenarios judged."""
+    if study.failures or failures:
+        word = "SOME STAGES FAILED"
+    else:
+        word = "ALL REQUIREMENTS PASS" if study.passed else "SOME REQUIREMENTS FAIL"
+    return f"{word} in: {', '.join(s.run.scenario.name for s in study.scenarios)}"
+
+
+# -- the summary ----------------------------------------------------------------------------
+def _limit_text(limits: list[str]) -> str:
+    """The limit column of the margin table: the one limit, or the common tolerance of
+    targets that differ by run or move ("target +- 1 mm")."""
+    unique = list(dict.fromkeys(limits))
+    if len(unique) == 1:
+        return unique[0]
+    tolerances = {m.group(1) for m in (re.match(r"^\S+ (\+- .*)$", t) for t in unique) if m}
+    if len(tolerances) == 1 and all("+-" in t for t in unique):
+        return f"target {tolerances.pop()}"
+    return " / ".join(unique)
+
+
+def margin_matrix(study) -> tuple[list[str], list[list[str]], list[list[bool | None]]]:
+    """The worst margin to each limit (rows) in each run (columns): the header, the rows
+    (limit, its bound, one cell per run: the margin, with FAIL where a row of that limit
+    fails) and each cell's verdict (None: not judged in that run)."""
+    from switchtwin.casestudy import worst_margins
+
+    runs = _runs(study)
+    worst = [{m.name: m for m in worst_margins(r.requirements)} for r in runs]
+    names = list(dict.fromkeys(name for table in worst for name in table))
+    header = ["limit", "bound"] + [run_label(study, r).replace(" (", "\n(") for r in runs]
+    rows, verdicts = [], []
+    for name in names:
+        present = [table[name] for table in worst if name in table]
+        cells, passed = [], []
+        for table in worst:
+            m = table.get(name)
+            cells.append("" if m is None else
+                         _signed(m.margin) + ("" if m.passed else " FAIL"))
+            passed.append(None if m is None else m.passed)
+        rows.append([name, _limit_text([m.limit for m in present]), *cells])
+        verdicts.append(passed)
+    return header, rows, verdicts
+
+
+def headline_matrix(study) -> tuple[list[str], list[list[str]]]:
+    """The figures an engineer quotes (rows) of each run (columns): each move's settling
+    and rise times, the throw, every drive's peak current, the live loops' worst margins
+    and disk margins, the energy drawn."""
+    from switchtwin.casestudy import headline
+
+    runs = _runs(study)
+    figures = [headline(r) for r in runs]
+    header = ["figure"] + [run_label(study, r).replace(" (", "\n(") for r in runs]
+    rows: list[list[str]] = []
+    moves = list(dict.fromkeys(m.move for f in figures for m in f.moves))
+    for move in moves:
+        cells = []
+        for f in figures:
+            m = next((m for m in f.moves if m.move == move), None)
+            cells.append("-" if m is None else f"{_format(m.settling)} / {_format(m.rise)}")
+        rows.append([f"{move}: settling / rise [s]", *cells])
+    first = figures[0].first_bearer if figures else ""
+    if figures and figures[0].moves:
+        rows.append([f"throw at {first} [mm]",
+                     *(_format(1e3 * f.moves[0].position) if f.moves else "-"
+                       for f in figures)])
+    drives = list(dict.fromkeys(d for f in figures for d in f.peak_current))
+    for drive in drives:
+        rows.append([f"peak current {drive} [A]",
+                     *(_format(f.peak_current.get(drive)) for f in figures)])
+
+    def pair(value) -> str:
+        return "-" if value is None else f"{_format(value[0])} {value[1]}"
+
+    rows.append(["loop gain margin, worst [dB]", *(pair(f.gain_margin) for f in figures)])
+    rows.append(["loop phase margin, worst [deg]", *(pair(f.phase_margin) for f in figures)])
+    rows.append(["disk margins [dB / deg]",
+                 *("-" if f.disk is None else f"{_format(f.disk[0])} / {_format(f.disk[1])}"
+                   for f in figures)])
+    rows.append(["energy drawn [J]", *(_format(f.drawn, 1) for f in figures)])
+    return header, rows
+
+
+def motors_text(design) -> str:
+    """The design's motor constants, per drive where they differ."""
+    from switchtwin.casestudy import motor_constants
+
+    groups = motor_constants(design)
+    every = len(groups) == 1
+
+    def who(drives) -> str:
+        return "every drive" if every else ", ".join(drives)
+
+    return "; ".join(
+        (f"K_T = K_b = {kt:g} N m/A" if kt == kb else
+         f"K_T = {kt:g} N m/A, K_b = {kb:g} V s/rad") + f" ({who(drives)})"
+        for kt, kb, drives in groups)
+
+
+def _design_loop_text(study) -> str:
+    m = study.margins
+    if m is None:
+        return ""
+    routes = [("linearisation" + (" as sampled" if getattr(m, "sampled", None) else ""),
+               m.linear)] + ([("nonlinear sweep", m.sweep)] if m.sweep is not None else [])
+    table6 = paper_tables()["table6_controllers"]
+    return (f"{m.drive}'s position loop, cams at {m.angle_deg:g} deg, every drive powered: "
+            + "; ".join(f"GM {_format(x.gain_margin_db)} dB, PM {_format(x.phase_margin_deg)} "
+                        f"deg ({route})" for route, x in routes)
+            + f"; paper {table6['gain_margin_db_final']:g} dB, "
+              f"{table6['phase_margin_deg_final']:g} deg")
+
+
+def render_summary(study, failures: list | None = None,
+                   width: int = DEFAULT_WIDTH) -> list[str]:
+    """The report's answer: the verdict, the stages that failed, each run's verdict and
+    what it did on this design, the worst margin to each limit in each run, and the
+    headline figures; every sentence from this run's design and scenarios."""
+    failures = list(study.failures) + [f for f in (failures or []) if f not in study.failures]
+    lines = [f"switchtwin case study: {study.design.name} ({study.design.source})",
+             verdict(study, failures), ""]
+    lines += render_failures(failures)
+    lines.append("Runs (each scenario's verdict, what it did on this design, its file's "
+                 "description):")
+    for report in _runs(study):
+        label = run_label(study, report)
+        lines.append(f"  {label}: {'PASS' if report.passed else 'FAIL'}: "
+                     f"{report.headline or report.outcome}")
+        lines.append(f"    ran: {describe_run(report.run)}"
+                     + ("; a variant of the failure scenario with holding brakes, outside "
+                        "the verdict" if report is study.brake_failure else ""))
+        lines.append(f'    described as: "{report.run.scenario.description}"')
+        failed = [r for r in report.requirements if not r.passed]
+        if failed:
+            lines.append("    fails: " + "; ".join(
+                f"{r.name}" + (f" ({r.where})" if r.where and r.where not in r.name else "")
+                + f": {_format(r.value)} {r.unit} against {r.limit}" for r in failed))
+    missing = [f for f in failures if f.scenario and not any(
+        run_label(study, r) == f.scenario for r in _runs(study))]
+    for failure in missing:
+        lines.append(f"  {failure.scenario}: NO RESULT: stage {failure.stage} failed "
+                     f"(above)")
+    lines.append("")
+    if _runs(study):
+        header, rows, _ = margin_matrix(study)
+        lines.append("Worst margin to each limit over every move (how far the measured value "
+                     "is inside the limit, in the bound's unit; negative: outside, FAIL):")
+        lines += _table(header, rows, width, "ll" + "r" * (len(header) - 2), wrap=0, keep=2)
+        lines.append("")
+        header, rows = headline_matrix(study)
+        lines.append("Headline figures:")
+        lines += _table(header, rows, width, "l" + "r" * (len(header) - 1), wrap=0)
+        lines.append("")
+    loop = _design_loop_text(study)
+    if loop:
+        lines.append(f"Stability margins: {loop}")
+    lines.append(f"Motors: {motors_text(study.design)}")
+    return wrap_lines(lines, width)
+
+
+#: The heading that separates the summary from the detail in the full report.
+DETAIL_HEADING = "Detail"
+
+
+def render_case_study(study, failures: list | None = None,
+                      width: int = DEFAULT_WIDTH) -> str:
+    """The main job's report as text: the summary (:func:`render_summary`), then the
+    detail (the design's loop margins, each run's requirements on every move, its live
+    loops, energy ledger and notes, the tables over every run), wrapped to ``width``.  A
+    scenario whose section cannot be made (its comparisons or ledger fail) says so in
+    place and is added to ``failures`` (a list, given to collect them), listed with
+    ``study.failures`` in the summary and before the closing verdict."""
     from switchtwin.casestudy import stage_failure
 
     failures = [] if failures is None else failures
-    lines = [f"switchtwin case study: {study.design.name} ({study.design.source})", ""]
-    m = study.margins
-    if m is not None:
-        sampled = getattr(m, "sampled", None)
-        lines.append(f"Stability margins of {m.drive}'s position loop, cams held at "
-                     f"{m.angle_deg:g} deg, every drive powered (inner loops closed, rail "
-                     f"load included; each scenario's live loops are below)"
-                     + ("" if sampled is None else
-                        f", as sampled ({sampling_summary(sampled.sampling)}): closed loop "
-                        f"{'stable' if sampled.stable else 'UNSTABLE'}, spectral radius "
-                        f"{sampled.spectral_radius:.6f}") + ":")
-        rows = [["linearisation" + (" as sampled" if sampled is not None else ""),
-                 _format(m.linear.gain_margin_db),
-                 _format(m.linear.phase_crossover, 1), _format(m.linear.phase_margin_deg),
-                 _format(m.linear.gain_crossover, 3)]]
-        if m.sweep is not None:
-            rows.append(["nonlinear sweep", _format(m.sweep.gain_margin_db),
-                         _format(m.sweep.phase_crossover, 1), _format(m.sweep.phase_margin_deg),
-                         _format(m.sweep.gain_crossover, 3)])
-        table6 = paper_tables()["table6_controllers"]
-        rows.append(["paper (final)", f"{table6['gain_margin_db_final']:g}", "-",
-                     f"{table6['phase_margin_deg_final']:g}", "-"])
-        lines += _table(["route", "GM dB", "w_pc rad/s", "PM deg", "w_gc rad/s"], rows)
-        lines.append("")
-    for report in study.scenarios + ([study.brake_failure] if study.brake_failure else []):
-        scenario = report.run.scenario
-        label = scenario.name + (" (holding-brake model of a failed drive)"
-                                 if report is study.brake_failure else "")
+    detail: list[str] = []
+    for report in _runs(study):
+        label = run_label(study, report)
         try:
-            lines += _scenario_lines(study, report, label)
+            section = _scenario_lines(study, report, label, width)
         except Exception as error:       # this scenario's section: reported, the rest goes on
-            failure = stage_failure(scenario.name, "report", error)
+            failure = stage_failure(report.run.scenario.name, "report", error)
             failures.append(failure)
-            lines += [f"Scenario {label}: its report stopped: {failure.message}", ""]
+            section = [f"Scenario {label}: its report stopped: {failure.message}", ""]
+        detail += section
     try:
-        lines += _study_lines(study)
+        detail += _study_lines(study, width)
     except Exception as error:           # the sections over every scenario: reported
         failures.append(stage_failure(None, "report", error))
-    lines += render_failures(list(study.failures) + failures)
-    if study.failures or failures:
-        verdict = "SOME STAGES FAILED"
-    else:
-        verdict = "ALL REQUIREMENTS PASS" if study.passed else "SOME REQUIREMENTS FAIL"
-    lines.append(f"{verdict} in: {', '.join(s.run.scenario.name for s in study.scenarios)}")
-    return "\n".join(lines)
+    every = list(study.failures) + [f for f in failures if f not in study.failures]
+    lines = [*render_summary(study, failures, width), ""]
+    lines += [f"{DETAIL_HEADING} (every requirement of every move, the live loops, the energy "
+              "ledgers, the notes against the paper):", ""]
+    lines += _design_margin_lines(study, width) + detail
+    lines += render_failures(every)
+    lines.append(verdict(study, every))
+    return "\n".join(wrap_lines(lines, width))
 
 
-def _scenario_lines(study, report, label: str) -> list[str]:
-    """One scenario's section of the report."""
+def render_brief(study, failures: list | None = None, width: int = DEFAULT_WIDTH) -> str:
+    """What ``switchtwin run`` prints without ``--verbose``: the summary, then the tables
+    over every run (healthy drives' currents, terminal states, controllers, sensitivity);
+    the detail is in report.txt / report.html."""
+    lines = [*render_summary(study, failures, width), ""]
+    with contextlib.suppress(Exception):   # (the full report records it: render_case_study)
+        lines += _study_lines(study, width)
+    return "\n".join(wrap_lines(lines, width)).rstrip("\n")
+
+
+def _design_margin_lines(study, width: int) -> list[str]:
+    m = study.margins
+    if m is None:
+        return []
+    sampled = getattr(m, "sampled", None)
+    lines = [f"Stability margins of {m.drive}'s position loop, cams held at {m.angle_deg:g} "
+             f"deg, every drive powered (inner loops closed, rail load included; each "
+             f"scenario's live loops are below)"
+             + ("" if sampled is None else
+                f", as sampled ({sampling_summary(sampled.sampling)}): closed loop "
+                f"{'stable' if sampled.stable else 'UNSTABLE'}, spectral radius "
+                f"{sampled.spectral_radius:.6f}") + ":"]
+    rows = [["linearisation" + (" as sampled" if sampled is not None else ""),
+             _format(m.linear.gain_margin_db),
+             _format(m.linear.phase_crossover, 1), _format(m.linear.phase_margin_deg),
+             _format(m.linear.gain_crossover, 3)]]
+    if m.sweep is not None:
+        rows.append(["nonlinear sweep", _format(m.sweep.gain_margin_db),
+                     _format(m.sweep.phase_crossover, 1), _format(m.sweep.phase_margin_deg),
+                     _format(m.sweep.gain_crossover, 3)])
+    table6 = paper_tables()["table6_controllers"]
+    rows.append(["paper (final)", f"{table6['gain_margin_db_final']:g}", "-",
+                 f"{table6['phase_margin_deg_final']:g}", "-"])
+    lines += _table(["route", "GM dB", "w_pc rad/s", "PM deg", "w_gc rad/s"], rows, width,
+                    "lrrrr")
+    return [*lines, ""]
+
+
+def _scenario_lines(study, report, label: str, width: int = DEFAULT_WIDTH) -> list[str]:
+    """One run's section of the report."""
     scenario = report.run.scenario
     lines: list[str] = []
     lines += [f"Scenario {label}: {scenario.description}",
-              f"  controller {report.run.controller}; "
-              f"{'PASS' if report.passed else 'FAIL'}: {report.outcome}",
+              f"  on {report.run.design.name}: {describe_run(report.run)}",
+              f"  {'PASS' if report.passed else 'FAIL'}: {report.outcome}",
               f"  solver: {solver_summary(report.run)}"]
     if report.loops is not None:
-        lines += ["  " + line for line in render_loops(report.loops)]
-    lines += ["  " + line for line in render_requirements(report.requirements)]
+        lines += indent(render_loops(report.loops))
+    lines += indent(render_requirements(report.requirements, width - 2))
     peaks = ", ".join(f"{d} {v:.2f}" for d, v in report.metrics.peak_current.items())
     lines.append(f"  peak currents [A]: {peaks}")
-    lines += render_energy(report.run)
+    lines += render_energy(report.run, width)
     if report.energy_note:
         lines.append(f"  energy returned: {report.energy_note}")
     for quantity, ours, paper, note in report.comparisons:
@@ -324,7 +676,7 @@ def _scenario_lines(study, report, label: str) -> list[str]:
     return lines
 
 
-def _study_lines(study) -> list[str]:
+def _study_lines(study, width: int = DEFAULT_WIDTH) -> list[str]:
     """The sections over every scenario: healthy currents, controllers, sensitivity."""
     lines: list[str] = []
     changes = healthy_current_changes(study)
@@ -332,7 +684,8 @@ def _study_lines(study) -> list[str]:
         lines.append("Healthy drives' peak currents [A], normal against the failure runs:")
         rows = [[d, f"{n:.2f}", f"{f:.2f} ({f - n:+.2f})",
                  "-" if b is None else f"{b:.2f} ({b - n:+.2f})"] for d, n, f, b in changes]
-        lines += _table(["drive", "normal", "failure, friction only", "failure, brake"], rows)
+        lines += _table(["drive", "normal", "failure, friction only", "failure, brake"], rows,
+                        width, "lrrr")
         lines.append("")
     terminals = getattr(study, "terminals", ())
     if terminals:
@@ -347,7 +700,7 @@ def _study_lines(study) -> list[str]:
                  f"({max(r.peak_current, key=r.peak_current.get)})",
                  ", ".join(r.failed) or "-"] for r in terminals]
         lines += _table(["terminals", "verdict", "peak A (drive)", "failed requirements"],
-                        rows)
+                        rows, width, "llrl", wrap=3)
         lines.append("  The redundancy survives " + (
             "with " + " and ".join(survived) + " terminals" if survived else "none of them")
             + ".")
@@ -359,7 +712,7 @@ def _study_lines(study) -> list[str]:
                  "-" if r.paper is None else f"{r.paper[0]:g} / {r.paper[1]:g} / {r.paper[2]:g}"]
                 for r in study.controllers]
         lines += _table(["controller", "rise s", "settling s", "peak A",
-                         "paper rise / settling / peak"], rows)
+                         "paper rise / settling / peak"], rows, width, "lrrrr")
         sampled = [name for name, c in study.design.controllers.items()
                    if c.digital is not None]
         if sampled:
@@ -376,7 +729,7 @@ def _study_lines(study) -> list[str]:
                          f"large errors (and currents) to make it.")
         lines.append("")
     if study.sensitivity is not None:
-        lines += render_sensitivity(study.sensitivity)
+        lines += render_sensitivity(study.sensitivity, width)
     return lines
 
 
@@ -392,17 +745,28 @@ def energy_ledgers(run) -> tuple[Any, list[tuple[str, Any]]]:
 
 
 def _motor_constants_line(run, ledger) -> str:
-    p = run.design.drive
+    """The run's motor constants, per drive where they differ, and what a pair that is
+    not one constant makes from nowhere (the ledger's mismatch line)."""
+    from switchtwin.casestudy import motor_constants
+
+    groups = motor_constants(run.design)
+    every = len(groups) == 1
+
+    def who(drives) -> str:
+        return "" if every else f" ({', '.join(drives)})"
+
     if ledger.energy_consistent:
-        return (f"  motors: one motor constant, K_T = K_b = {p.torque_constant:g} N m/A "
-                f"(energy-consistent)")
+        values = ", ".join(f"{kt:g} N m/A{who(drives)}" for kt, _, drives in groups)
+        return (f"  motors: one motor constant{'' if every else ' each'}, K_T = K_b = "
+                f"{values} (energy-consistent)")
     share = 100 * ledger.made / ledger.supplied if ledger.supplied > 0 else math.nan
-    return (f"  motors: the paper's pair K_T = {p.torque_constant:g} N m/A, K_b = "
-            f"{p.back_emf_constant:g} V s/rad: NOT ENERGY-CONSISTENT, the mismatch makes "
+    pairs = "; ".join(f"K_T = {kt:g} N m/A, K_b = {kb:g} V s/rad{who(drives)}"
+                      for kt, kb, drives in groups)
+    return (f"  motors: the paper's pair {pairs}: NOT ENERGY-CONSISTENT, the mismatch makes "
             f"{ledger.made:.2f} J from nowhere ({share:.1f} % of the supplied energy)")
 
 
-def render_energy(run) -> list[str]:
+def render_energy(run, width: int = DEFAULT_WIDTH) -> list[str]:
     """A run's energy ledger as report lines: J per line, per drive, the rails, the links
     (decks, hoppers), the total, the closure residual, and the supply of each move."""
     from switchtwin.energy import CLOSURE, LOSS, NONCONSERVATIVE, SOURCE, STORED, TERMS
@@ -428,7 +792,7 @@ def render_energy(run) -> list[str]:
             continue
         label = f"{prefix.get(term.kind, '  ')}{term.name}"
         if term.kind not in (SOURCE, LOSS, STORED, NONCONSERVATIVE):
-            label = f"({term.name}, transfer)"
+            label = f"({term.name})"
             total_text = ""
         else:
             total_text = f"{total:.2f}"
@@ -437,12 +801,13 @@ def render_energy(run) -> list[str]:
     rows.append(["= residual", *([""] * len(columns)), f"{residual:.3f}"])
     state = "closes" if whole.closes() else "DOES NOT CLOSE"
     lines = [f"  energy ledger [J], {whole.start:g}-{whole.end:g} s (+ given, - lost, -d "
-             f"stored change, -nc taken by a law without a potential): "
-             f"{whole.drawn:.1f} J drawn from the supply, "
+             f"stored change, -nc taken by a law without a potential, (in brackets) moved "
+             f"between parts): {whole.drawn:.1f} J drawn from the supply, "
              f"{whole.returned:.1f} J returned by back-driven motors; residual "
              f"{residual:+.3f} J = {100 * whole.relative_residual:+.3f} % of the energy drawn, "
              f"{state} within {100 * CLOSURE:g} %"]
-    lines += ["    " + line for line in _table(["line", *columns, "total"], rows)]
+    lines += indent(_table(["line", *columns, "total"], rows, width - 4,
+                           "l" + "r" * (len(columns) + 1)), "    ")
     lines.append(_motor_constants_line(run, whole))
     if moves:
         lines.append("  per move, drawn / net supply [J]: " + "; ".join(
@@ -529,7 +894,35 @@ def case_study_to_dict(study, failures: list | None = None) -> dict[str, Any]:
     every = list(study.failures) + [f for f in failures if f not in study.failures]
     data["failures"] = [dataclasses.asdict(f) for f in every]
     data["passed"] = study.passed and not every
+    try:
+        summary = summary_to_dict(study, every)
+    except Exception as error:           # the summary's data: reported, the rest is kept
+        failures.append(stage_failure(None, "report", error))
+        summary = None
+    data = {"design": data.pop("design"), "passed": data.pop("passed"), "summary": summary,
+            **data}
     return _plain(data)
+
+
+def summary_to_dict(study, failures: list) -> dict[str, Any]:
+    """The summary (:func:`render_summary`) as plain data: the verdict, and per run its
+    verdict, outcome, what it did, its file's description, the requirements it fails,
+    the worst margin to each limit (:class:`switchtwin.casestudy.LimitMargin`) and the
+    headline figures (:class:`switchtwin.casestudy.Headline`)."""
+    from switchtwin.casestudy import headline, worst_margins
+
+    runs = []
+    for r in _runs(study):
+        runs.append({
+            "run": run_label(study, r), "scenario": r.run.scenario.name,
+            "variant": "brake" if r is study.brake_failure else None,
+            "passed": r.passed, "outcome": r.headline or r.outcome,
+            "ran": describe_run(r.run), "description": r.run.scenario.description,
+            "failed": [q.name for q in r.requirements if not q.passed],
+            "limits": [dataclasses.asdict(m) for m in worst_margins(r.requirements)],
+            "figures": dataclasses.asdict(headline(r))})
+    return {"verdict": verdict(study, failures), "runs": runs,
+            "stability": _design_loop_text(study), "motors": motors_text(study.design)}
 
 
 def _scenario_dict(r) -> dict[str, Any]:
@@ -539,7 +932,7 @@ def _scenario_dict(r) -> dict[str, Any]:
         "solver": {key[len("solver_"):]: value for key, value in
                    r.run.result.attrs.items() if key.startswith("solver_")},
         "passed": r.passed, "throw_completed": r.throw_completed, "outcome": r.outcome,
-        "requirements": [dataclasses.asdict(q) for q in r.requirements],
+        "requirements": [{**dataclasses.asdict(q), "margin": q.margin} for q in r.requirements],
         "loops": None if r.loops is None else {
             "angle_deg": math.degrees(r.loops.angle), "live": list(r.loops.drives),
             "dead": list(r.loops.dead),
@@ -566,3 +959,91 @@ def _scenario_dict(r) -> dict[str, Any]:
         "energy": energy_to_dict(r.run),
         "energy_note": r.energy_note,
     }
+
+
+# -- the page: report.html -------------------------------------------------------------------
+_STYLE = """
+body { font-family: system-ui, sans-serif; margin: 1.5em auto; max-width: 72em;
+       padding: 0 1em; color: #1b1b1b; line-height: 1.4; }
+h1 { font-size: 1.5em; } h2 { font-size: 1.2em; margin-top: 1.6em; }
+table { border-collapse: collapse; margin: 0.6em 0; font-size: 0.92em; }
+th, td { border: 1px solid #ccc; padding: 0.2em 0.55em; vertical-align: top; }
+th { background: #f1f1f1; text-align: left; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
+.pass { color: #116b2b; } .fail { color: #b00020; font-weight: bold; }
+p.verdict { font-size: 1.15em; font-weight: bold; }
+figure { margin: 1.2em 0; } figure img { max-width: 100%; height: auto; border: 1px solid #ddd; }
+figcaption { font-size: 0.9em; white-space: pre-line; color: #333; }
+pre { font-size: 0.8em; background: #fafafa; border: 1px solid #ddd; padding: 0.8em;
+      overflow-x: auto; }
+"""
+
+
+def _html_table(header: list[str], rows: list[list[str]], numeric_from: int = 1,
+                classes: list[list[str]] | None = None) -> str:
+    head = "".join(f"<th>{html.escape(h).replace(chr(10), '<br>')}</th>" for h in header)
+    body = []
+    for k, row in enumerate(rows):
+        cells = []
+        for i, cell in enumerate(row):
+            names = ["num"] if i >= numeric_from else []
+            if classes is not None and classes[k][i]:
+                names.append(classes[k][i])
+            attribute = f' class="{" ".join(names)}"' if names else ""
+            cells.append(f"<td{attribute}>{html.escape(cell)}</td>")
+        body.append("<tr>" + "".join(cells) + "</tr>")
+    return f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
+
+
+def render_html(study, text: str, figures: list[tuple[str, bytes]],
+                failures: list | None = None) -> str:
+    """report.html: one self-contained page (no file or address outside it) with the
+    summary's tables, every figure as an embedded PNG (``figures``: (title, PNG bytes))
+    and the full text report."""
+    failures = list(study.failures) + [f for f in (failures or []) if f not in study.failures]
+    every_pass = study.passed and not failures
+    title = f"switchtwin case study: {study.design.name}"
+    parts = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
+             '<meta name="viewport" content="width=device-width, initial-scale=1">',
+             f"<title>{html.escape(title)}</title><style>{_STYLE}</style></head><body>",
+             f"<h1>{html.escape(title)} ({html.escape(study.design.source)})</h1>",
+             f'<p class="verdict {"pass" if every_pass else "fail"}" id="verdict">'
+             f"{html.escape(verdict(study, failures))}</p>"]
+    if failures:
+        parts.append("<h2>Stages that failed</h2><ul>" + "".join(
+            f"<li>{html.escape(f.describe())}</li>" for f in failures) + "</ul>")
+    runs = _runs(study)
+    parts.append('<h2 id="summary">Summary</h2>')
+    rows = [[run_label(study, r), "PASS" if r.passed else "FAIL", r.headline or r.outcome,
+             describe_run(r.run), r.run.scenario.description] for r in runs]
+    parts.append(_html_table(["run", "verdict", "outcome", "what it ran on this design",
+                              "its file's description"], rows, numeric_from=99,
+                             classes=[["", "pass" if r.passed else "fail", "", "", ""]
+                                      for r in runs]))
+    if runs:
+        header, rows, verdicts = margin_matrix(study)
+        parts.append("<h2>Worst margin to each limit</h2><p>Over every move: how far the "
+                     "measured value is inside the limit, in the bound's unit; negative: "
+                     "outside.</p>")
+        parts.append(_html_table(header, rows, numeric_from=2, classes=[
+            ["", ""] + ["" if v is None else "pass" if v else "fail" for v in row]
+            for row in verdicts]))
+        header, rows = headline_matrix(study)
+        parts.append("<h2>Headline figures</h2>" + _html_table(header, rows))
+    loop = _design_loop_text(study)
+    if loop:
+        parts.append(f"<p>Stability margins: {html.escape(loop)}</p>")
+    parts.append(f"<p>Motors: {html.escape(motors_text(study.design))}</p>")
+    parts.append('<h2 id="figures">Figures</h2>')
+    if not figures:
+        parts.append("<p>No figures in this run.</p>")
+    for caption, png in figures:
+        data = base64.b64encode(png).decode("ascii")
+        first = caption.splitlines()[0] if caption else ""
+        parts.append(f'<figure><img alt="{html.escape(first)}" '
+                     f'src="data:image/png;base64,{data}">'
+                     f"<figcaption>{html.escape(caption)}</figcaption></figure>")
+    parts.append('<h2 id="report">Full report</h2>'
+                 f"<pre>{html.escape(text)}</pre></body></html>")
+    return "\n".join(parts) + "\n"
+
