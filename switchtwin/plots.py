@@ -169,11 +169,11 @@ def _draw_marks(marks: RunMarks, time: np.ndarray, angles, currents, lateral, ve
                                 label=f"tracking limit +-{band:.3g} deg" if k == 0 else None)
     for k, moment in enumerate(marks.settling):
         angles.axvline(moment, color="tab:purple", lw=0.9, ls=(0, (1, 2)),
-                       label="settling limit" if k == 0 else None)
+                       label="settling deadline (requirement)" if k == 0 else None)
     if marks.current_limit is not None:
         for sign in (1.0, -1.0):
             currents.axhline(sign * marks.current_limit, color="tab:red", lw=1.0, ls="--",
-                             label=f"current limit +-{marks.current_limit:g} A"
+                             label=f"requirement |i| < {marks.current_limit:g} A"
                              if sign > 0 else None)
     seen: set[str] = set()
     for bearer, start, end, low in marks.lifts:

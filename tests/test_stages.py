@@ -39,10 +39,10 @@ def broken_stages(monkeypatch):
 
     figure = plots.run_figure
 
-    def run_figure(result, title=""):
+    def run_figure(result, title="", marks=None):
         if title.startswith("normal:"):
             raise RuntimeError("the figure's renderer failed")
-        return figure(result, title)
+        return figure(result, title, marks)
 
     to_mat = Result.to_mat
 
@@ -57,7 +57,8 @@ def broken_stages(monkeypatch):
 
 
 def test_failed_stages_are_named_and_every_other_output_is_written(broken_stages, tmp_path,
-                                                                    capsys):
+                                                                    capsys, monkeypatch):
+    monkeypatch.delenv("COLUMNS", raising=False)        # the printed width: a pipe's
     out = tmp_path / "out"
     status = main(["run", "--scenario", "normal", "--scenario", "single-bearer", "--no-sweep",
                    "--out", str(out)])
@@ -84,8 +85,9 @@ def test_failed_stages_are_named_and_every_other_output_is_written(broken_stages
     text = (out / "report.txt").read_text()
     assert "Stages that failed (3; every other result is written):" in text
     assert text.rstrip().endswith("SOME STAGES FAILED in: normal, single-bearer")
-    printed = captured.out[captured.out.index("switchtwin case study"):]
-    assert printed.split("\n\nWritten to")[0] == text                # the same report
+    summary = text[:text.index("\nDetail (")]             # the report's answer, first
+    assert "Stages that failed (3; every other result is written):" in summary
+    assert captured.out.startswith(summary)                 # printed as report.txt has it
     data = json.loads((out / "report.json").read_text())
     assert data["passed"] is False
     assert [(f["scenario"], f["stage"]) for f in data["failures"]] == [
