@@ -123,9 +123,8 @@ def _run(arguments: argparse.Namespace) -> int:
     if arguments.path == "fast" and not arguments.json:
         from switchtwin.fast import compile_kernels
 
-        print(f"switchtwin: fast-path kernels ready in {compile_kernels():.2f} s (compiled "
-              f"once per machine, then loaded from Numba's cache)", file=sys.stderr,
-              flush=True)
+        print(f"fast-path kernels ready in {compile_kernels():.2f} s (compiled once per "
+              f"machine, then loaded from Numba's cache)", file=sys.stderr, flush=True)
     study = run_case_study(design, scenarios, settings, sweep=not arguments.no_sweep,
                            controllers=not arguments.scenario, brake_variant=True)
     if arguments.assumed_sensitivity:
