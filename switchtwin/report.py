@@ -310,14 +310,18 @@ def _signed(value: float | None) -> str:
     return f"{value:+.2f}" if abs(value) >= 0.1 or value == 0.0 else f"{value:+.2g}"
 
 
-def render_sensitivity(sensitivity, width: int | None = None) -> list[str]:
-    """The assumed values at each factor: which verdicts flip, per scenario."""
+def render_sensitivity(sensitivity, width: int | None = None,
+                       flipping_only: bool = False) -> list[str]:
+    """The assumed values at each factor: which verdicts flip, per scenario (with
+    ``flipping_only``, only the runs that flip one, and how many flip none)."""
     lines = [f"Sensitivity of the verdicts to the design file's assumed values "
              f"({sensitivity.runs} runs, {sensitivity.wall_s:.0f} s): each value scaled, "
              f"the verdicts that differ from the unscaled design's (a run that fails "
              f"flips every verdict):"]
     rows = []
-    for r in sensitivity.rows:
+    shown = [r for r in sensitivity.rows
+             if not flipping_only or r.status != "ok" or r.flipped]
+    for r in shown:
         values = ", ".join(f"{name.split('.')[-1]} = {_number(value)}"
                            for name, value in r.values.items())
         if r.status != "ok":
@@ -328,8 +332,12 @@ def render_sensitivity(sensitivity, width: int | None = None) -> list[str]:
         else:
             flips = "none"
         rows.append([r.label, f"x{r.factor:g}", values, r.scenario, flips])
-    lines += _table(["assumed value", "factor", "values", "scenario", "verdicts that flip"],
-                    rows, width, "lrlll", wrap=4)
+    if rows:
+        lines += _table(["assumed value", "factor", "values", "scenario",
+                         "verdicts that flip"], rows, width, "lrlll", wrap=4)
+    if len(shown) < len(sensitivity.rows):
+        lines.append(f"{'The other' if shown else 'All'} {len(sensitivity.rows) - len(shown)} "
+                     f"scaled runs flip no verdict (report.txt lists every run).")
     bounds = sorted({f"{r.label}: {r.bound}" for r in sensitivity.rows if r.bound})
     if bounds:
         lines.append("bounded by the design's validator: " + "; ".join(bounds))
@@ -620,7 +628,7 @@ def render_brief(study, failures: list | None = None, width: int = DEFAULT_WIDTH
     the detail is in report.txt / report.html."""
     lines = [*render_summary(study, failures, width), ""]
     with contextlib.suppress(Exception):   # (the full report records it: render_case_study)
-        lines += _study_lines(study, width)
+        lines += _study_lines(study, width, brief=True)
     return "\n".join(wrap_lines(lines, width)).rstrip("\n")
 
 
@@ -676,8 +684,9 @@ def _scenario_lines(study, report, label: str, width: int = DEFAULT_WIDTH) -> li
     return lines
 
 
-def _study_lines(study, width: int = DEFAULT_WIDTH) -> list[str]:
-    """The sections over every scenario: healthy currents, controllers, sensitivity."""
+def _study_lines(study, width: int = DEFAULT_WIDTH, brief: bool = False) -> list[str]:
+    """The sections over every scenario: healthy currents, controllers, sensitivity (in
+    ``brief``, only its runs that flip a verdict)."""
     lines: list[str] = []
     changes = healthy_current_changes(study)
     if changes:
@@ -729,7 +738,7 @@ def _study_lines(study, width: int = DEFAULT_WIDTH) -> list[str]:
                          f"large errors (and currents) to make it.")
         lines.append("")
     if study.sensitivity is not None:
-        lines += render_sensitivity(study.sensitivity, width)
+        lines += render_sensitivity(study.sensitivity, width, flipping_only=brief)
     return lines
 
 

@@ -347,3 +347,24 @@ def test_the_margin_of_a_requirement_is_its_value_against_its_bounds() -> None:
     assert limit_name(below) == "peak motor current"
     assert limit_name(Requirement("return: lift at B2", "> 55.2 mm", 55.3, "mm", True, None,
                                   "return", low=55.2)) == "lift at B2"
+
+
+def test_the_brief_lists_only_the_sensitivity_runs_that_flip_a_verdict() -> None:
+    from switchtwin.casestudy import Sensitivity, SensitivityRow
+    from switchtwin.report import render_sensitivity
+
+    def row(label: str, factor: float, flipped: dict[str, bool]) -> SensitivityRow:
+        return SensitivityRow(label, factor, {"deck.stiffness_N_per_mm": 5e4 * factor}, "",
+                              "normal", "ok", None, flipped, not flipped)
+
+    rows = [row("deck stiffness", 0.1, {"lift at B2": False}),
+            *(row("deck stiffness", 10.0, {}) for _ in range(5))]
+    sensitivity = Sensitivity(rows, 12.0, 7)
+    every = render_sensitivity(sensitivity, 100)
+    brief = render_sensitivity(sensitivity, 100, flipping_only=True)
+    assert sum("x10" in line for line in every) == 5
+    assert sum("x10" in line for line in brief) == 0
+    assert any("lift at B2 -> FAIL" in line for line in brief)
+    assert "The other 5 scaled runs flip no verdict (report.txt lists every run)." in brief
+    quiet = render_sensitivity(Sensitivity(rows[1:], 10.0, 6), 100, flipping_only=True)
+    assert "All 5 scaled runs flip no verdict (report.txt lists every run)." in quiet
