@@ -397,10 +397,11 @@ def _outcome(run: ScenarioRun, metrics: ThrowMetrics) -> tuple[bool, str]:
     first = design.bearers[0]
     throw = metrics.throw[first.name]
     completed = abs(throw - 2 * first.cam_radius) <= 1e-3
+    cam = first.mechanism == "cam"              # else a point machine's crank
     if completed:
         return True, (f"the throw completes: {first.name} at {1e3 * throw:.2f} mm "
-                      f"(cam throw {2e3 * first.cam_radius:.1f} mm)")
-    rail = design.rails[0].name
+                      f"({'cam throw' if cam else 'crank stroke'} "
+                      f"{2e3 * first.cam_radius:.1f} mm)")
     result = run.result
     time = result.time
     window = time <= run.scenario.forward_end
@@ -411,7 +412,7 @@ def _outcome(run: ScenarioRun, metrics: ThrowMetrics) -> tuple[bool, str]:
     lifts = ", ".join(f"{name} {1e3 * z:.1f} mm" for name, z in heights.items())
     return False, (f"the throw does not complete: {first.name} rests at {1e3 * throw:.2f} mm "
                    f"laterally (needs {2e3 * first.cam_radius:.1f} mm), rails at {lifts} "
-                   f"vertically; cams at " + ", ".join(f"{d} {a:.1f} deg"
+                   f"vertically; {'cams' if cam else 'cranks'} at " + ", ".join(f"{d} {a:.1f} deg"
                                                        for d, a in stopped.items()))
 
 
@@ -485,7 +486,8 @@ def _failed_note(run: ScenarioRun) -> str:
                 f"{p.rotor_damping:.3g} N m s viscous at the motor")
     circuit = {"open": "open terminals (no current)",
                "short": (f"shorted terminals braking the motor by K_T K_b / R = "
-                         f"{p.torque_constant * p.back_emf_constant / p.circuit_resistance:.3g} N m s"),
+                         f"{p.torque_constant * p.back_emf_constant / p.circuit_resistance:.3g}"
+                         f" N m s"),
                "diode": "a freewheel diode (braking while it conducts)"}
     resistance = ", ".join(circuit[t] for t in sorted(terminals)) + ", " + (
         f"holding brake {p.brake_torque:g} N m at the motor plus gearhead friction"
@@ -1093,9 +1095,9 @@ def assumed_sensitivity(design_name: str, scenario_names: list[str],
 
     from switchtwin.design import parse_design
     from switchtwin.metrics import margin_requirements
+    from switchtwin.scenarios import parse_scenario
     from switchtwin.sweep.engine import plan, run_tasks
     from switchtwin.sweep.names import get_value, resolve, with_values
-    from switchtwin.scenarios import parse_scenario
     from switchtwin.sweep.spec import Point, ScenarioData, read_design_data, read_scenario_data
 
     start = time.perf_counter()

@@ -528,12 +528,17 @@ def _design_loop_text(study) -> str:
         return ""
     routes = [("linearisation" + (" as sampled" if getattr(m, "sampled", None) else ""),
                m.linear)] + ([("nonlinear sweep", m.sweep)] if m.sweep is not None else [])
+    from switchtwin.casestudy import paper_topology
+
     table6 = paper_tables()["table6_controllers"]
-    return (f"{m.drive}'s position loop, cams at {m.angle_deg:g} deg, every drive powered: "
+    cams = any(b.mechanism == "cam" for b in study.design.bearers)
+    return (f"{m.drive}'s position loop, {'cams' if cams else 'cranks'} at {m.angle_deg:g} "
+            f"deg, every drive powered: "
             + "; ".join(f"GM {_format(x.gain_margin_db)} dB, PM {_format(x.phase_margin_deg)} "
                         f"deg ({route})" for route, x in routes)
-            + f"; paper {table6['gain_margin_db_final']:g} dB, "
-              f"{table6['phase_margin_deg_final']:g} deg")
+            + (f"; paper {table6['gain_margin_db_final']:g} dB, "
+               f"{table6['phase_margin_deg_final']:g} deg" if paper_topology(study.design)
+               else ""))
 
 
 def render_summary(study, failures: list | None = None,
