@@ -19,6 +19,7 @@ from functools import cached_property
 import numpy as np
 
 from switchtwin.control.command import SigmoidCommand
+from switchtwin.conventional import conventional_outcome, is_conventional, move_verdicts
 from switchtwin.control.margins import (
     LoopSet,
     Margins,
@@ -753,13 +754,20 @@ def _lateral_shape(rails, bearers) -> tuple[tuple[str, str, float], ...]:
 
 def report_scenario(run: ScenarioRun, loops: LoopSet | None = None) -> ScenarioReport:
     """Metrics, requirements and paper comparison of one run; ``loops``: the scenario's
-    live loops (:func:`scenario_loops`), whose margins are then judged too."""
+    live loops (:func:`scenario_loops`), whose margins are then judged too.  A
+    conventional switch's run is judged by its point machines' verdicts
+    (:func:`switchtwin.conventional.move_verdicts`)."""
     scenario, design = run.scenario, run.design
     moves = moves_of(scenario.commands, scenario.duration)
     live = [live_drives(design, scenario, move.window_end) for move in moves]
     shaping = design.controller(run.controller).command_duration
     command = SigmoidCommand(scenario.commands, shaping)(run.result.time)
     metrics = throw_metrics(run.result, moves, live, command)
+    if is_conventional(design):
+        requirements = move_verdicts(run.result, design, scenario)
+        headline = conventional_outcome(run.result, design, scenario)
+        return ScenarioReport(run, metrics, requirements, list, all(r.passed for r in
+                              requirements), headline, None, headline)
     tables = paper_tables()
     if not paper_topology(design):        # the paper's figures are for its three bearers
         scenario = replace(scenario, paper=PaperFigures())
@@ -863,8 +871,12 @@ def run_case_study(design: Design, scenarios: list[Scenario], settings: SolverSe
             failures.append(stage_failure(scenario, name, error))
             return None
 
-    margins = stage(None, "margins (every drive powered)",
-                    lambda: margin_report(design, sweep=sweep))
+    # (a conventional switch's point machines run on line: no loops to judge, no
+    # controllers to compare, no REPOINT brake or terminal variants)
+    conventional = is_conventional(design)
+    margins = (None if conventional else
+               stage(None, "margins (every drive powered)",
+                     lambda: margin_report(design, sweep=sweep)))
     found: dict[tuple, LoopSet | None] = {}
 
     def loops_of(run: ScenarioRun) -> LoopSet | None:
@@ -882,12 +894,14 @@ def run_case_study(design: Design, scenarios: list[Scenario], settings: SolverSe
                     lambda: run_scenario(design, scenario, settings, system=system))
         if run is None:
             return None
-        loops = stage(label, "margins", lambda: loops_of(run))
+        loops = None if conventional else stage(label, "margins", lambda: loops_of(run))
         return stage(label, "requirements", lambda: report_scenario(run, loops))
 
     reports = [r for r in (scenario_report(s, s.name) for s in scenarios) if r is not None]
     brake = None
     failing = [s for s in scenarios if s.faults]
+    if conventional:
+        controllers, brake_variant = False, False
     if brake_variant and failing and not design.brake:
         brake = scenario_report(replace(failing[0], brake=True), f"{failing[0].name} (brake)")
     rows = (stage(None, "controllers", lambda: controller_rows(design, settings)) or []

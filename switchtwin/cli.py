@@ -107,11 +107,12 @@ def _run(arguments: argparse.Namespace) -> int:
         render_html,
         wrap_lines,
     )
-    from switchtwin.scenarios import BUNDLED, load_scenario
+    from switchtwin.conventional import is_conventional
+    from switchtwin.scenarios import BUNDLED, CONVENTIONAL, load_scenario
     from switchtwin.simulate import SolverSettings
 
     design = load_design(arguments.design)
-    names = arguments.scenario or list(BUNDLED)
+    names = arguments.scenario or list(CONVENTIONAL if is_conventional(design) else BUNDLED)
     scenarios = [load_scenario(name) for name in names]
     if arguments.check_accuracy is not None and not arguments.check_accuracy > 1.0:
         raise InputError("--check-accuracy", arguments.check_accuracy,

@@ -74,6 +74,8 @@ def move_verdicts(result: Result, design: Design, scenario: Scenario) -> list[Re
         expect = scenario.expect if k == 0 else {}
         high = move.target > 0.5 * math.pi
         for drive in point_machines(design):
+            lock_gap = 1e3 * design.drive_parameters(drive).lock_gap          # [mm]
+            make = 1e3 * design.detection[0] if design.detection else math.nan
             events = _events(result, drive, move.command_time, move.window_end)
             labels = [label for _, label in events]
             engaged = [label for label in labels if label.startswith("lock engages")]
@@ -85,7 +87,8 @@ def move_verdicts(result: Result, design: Design, scenario: Scenario) -> list[Re
                 "locked" if want_lock else "not locked",
                 "the lock engages" if want_lock else "the lock must not engage",
                 gap_mm, "mm (gap at the lock)", bool(engaged) == want_lock, None,
-                move.name, PHYSICS, where=drive))
+                move.name, PHYSICS, where=drive,
+                low=None if want_lock else lock_gap, high=lock_gap if want_lock else None))
             window = (time >= move.command_time) & (time < move.window_end)
             detected = result.signal("detection", detector=f"{drive} {'high' if high else 'low'}")
             inside = detected[window]
@@ -98,7 +101,8 @@ def move_verdicts(result: Result, design: Design, scenario: Scenario) -> list[Re
                 "detection made at the move's end" if want_detection
                 else "detection not made", 1e3 * float(closing[-1]) if closing.size else math.nan,
                 "mm (gap at the end)", final == want_detection, None, move.name, PHYSICS,
-                where=drive))
+                where=drive, low=None if want_detection else make,
+                high=make if want_detection else None))
             made = np.flatnonzero(inside > 0.5)
             if want_lock and want_detection:
                 throw = (float(time[window][made[0]]) - move.command_time if made.size
@@ -106,12 +110,43 @@ def move_verdicts(result: Result, design: Design, scenario: Scenario) -> list[Re
                 rows.append(Requirement(
                     "throw time", f"<= {THROW_TIME_LIMIT:g} s", throw, "s",
                     bool(made.size) and throw <= THROW_TIME_LIMIT, None, move.name, PHYSICS,
-                    where=drive))
+                    where=drive, high=THROW_TIME_LIMIT))
             cuts = [label for label in labels if label.startswith(PROTECTION)]
             allowed = () if want_lock else ("throw-time supervision",)
             unexpected = [label for label in cuts if not label.startswith(allowed)]
             rows.append(Requirement(
                 "no protection cut", "no trip" if want_lock else "no trip but the supervision",
                 float(len(unexpected)), "cuts", not unexpected, None, move.name, PHYSICS,
-                where=drive))
+                where=drive, high=0.0))
     return rows
+
+
+def conventional_outcome(result: Result, design: Design, scenario: Scenario) -> str:
+    """What each move did, from the run's events and detection: one clause per move and
+    point machine ("forward: PMM1 locked at a 0.72-mm gap, detected 2.94 s after the
+    command; ...")."""
+    clauses = []
+    time = result.time
+    for move in moves_of(scenario.commands, scenario.duration):
+        high = move.target > 0.5 * math.pi
+        for drive in point_machines(design):
+            events = _events(result, drive, move.command_time, move.window_end)
+            parts = []
+            for t, label in events:
+                if label.startswith(("lock engages", "lock blocked")):
+                    gap = label.split("gap ")[1].split()[0]
+                    parts.append(("locked" if "engages" in label else
+                                  "blocked at its lock") + f" at a {gap}-mm gap")
+                elif label.startswith("clutch slips") and "clutch slipped" not in parts:
+                    parts.append("clutch slipped")
+                elif label.startswith(PROTECTION):
+                    parts.append(f"{label.replace(' ' + drive, '')} cut it at {t:.2f} s")
+            window = (time >= move.command_time) & (time < move.window_end)
+            detected = result.signal("detection",
+                                     detector=f"{drive} {'high' if high else 'low'}")[window]
+            made = np.flatnonzero(detected > 0.5)
+            parts.append(f"detected {time[window][made[0]] - move.command_time:.2f} s after "
+                         "the command" if made.size and detected[-1] > 0.5
+                         else "not detected")
+            clauses.append(f"{move.name}: {drive} " + ", ".join(parts))
+    return "; ".join(clauses) + "."

@@ -301,3 +301,19 @@ def test_a_host_steps_the_point_machine_as_the_whole_run_goes() -> None:
     assert np.rad2deg(np.abs(np.array(angles) - angle).max()) <= 0.05
     assert np.abs(np.array(currents) - current).max() <= 0.1
     assert sum(label.startswith("limit switch re-armed") for _, label in stepper.events.log) == 2
+
+
+def test_the_main_job_runs_the_conventional_switch(tmp_path, capsys) -> None:
+    """``switchtwin run uk-conventional``: the conventional scenarios by default, every
+    verdict of each passing (the gauges' as the standard expects), exit 0, the report
+    and every result written; a sweep point of it is judged by the same verdicts."""
+    from switchtwin.cli import main
+    from switchtwin.scenarios import CONVENTIONAL
+
+    assert main(["run", "uk-conventional", "--out", str(tmp_path), "--no-plot"]) == 0
+    out = " ".join(capsys.readouterr().out.split())          # (wrapped to the terminal)
+    assert f"ALL REQUIREMENTS PASS in: {', '.join(CONVENTIONAL)}" in out
+    assert "blocked at its lock" in out and "throw-time supervision cut it at 10.50 s" in out
+    for name in CONVENTIONAL:
+        assert (tmp_path / "results" / f"{name}.csv").is_file()
+    assert (tmp_path / "report.html").is_file()
