@@ -238,6 +238,11 @@ class Result:
         return self._optional_labels("stretcher_bar")
 
     @property
+    def rails(self) -> list[str]:
+        """The rails' names, as the design names them."""
+        return self._label_list("rail")
+
+    @property
     def back_drives(self) -> list[str]:
         """The back drives' names (none for a design without)."""
         return self._optional_labels("back_drive")

@@ -317,3 +317,31 @@ def test_the_main_job_runs_the_conventional_switch(tmp_path, capsys) -> None:
     for name in CONVENTIONAL:
         assert (tmp_path / "results" / f"{name}.csv").is_file()
     assert (tmp_path / "report.html").is_file()
+
+
+def test_the_web_page_carries_the_conventional_switch() -> None:
+    """The page's twin runs a conventional scenario and judges it by its verdicts; the
+    plots follow the design's own rails (L, R) and the bearers' rails; every value of
+    the file is a field, the lists (contact positions, faces, the lock's contacts) as
+    TOML arrays that read back as the file's."""
+    from switchtwin.web.app import create_app, read_design
+    from switchtwin.web.figures import TIME_PLOTS, shape_figure, time_figure
+    from switchtwin.web.form import design_fields, format_entry, parse_entry
+    from switchtwin.web.twin import BUNDLED_SCENARIOS, Twin, bundled_scenario
+
+    assert {"throw", "gauge-3.5mm"} <= set(BUNDLED_SCENARIOS)
+    data, _, _ = read_design("uk-conventional")
+    evaluation = Twin().evaluate(data, bundled_scenario("gauge-3.5mm"))
+    assert evaluation.failure is None and evaluation.report.passed
+    assert {r.name for r in evaluation.report.requirements} >= {"not locked", "detected"}
+    lateral = time_figure("lateral", evaluation.run)
+    assert [trace["name"] for trace in lateral["data"]] == ["PM rail L"]
+    assert all(time_figure(graph, evaluation.run)["data"] for graph in TIME_PLOTS)
+    names = {trace["name"] for trace in shape_figure(evaluation.run)["data"]}
+    assert names == {"rail L", "rail R"}
+    lists = [f for f in design_fields(data) if f.kind == "list"]
+    assert {f.name for f in lists} >= {"bearers[0].lock_contacts",
+                                       "stock_rail_contacts[1].face_mm"}
+    for field in lists:
+        assert parse_entry(format_entry(field.value), "list") == field.value
+    create_app("uk-conventional")

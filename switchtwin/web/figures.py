@@ -52,11 +52,13 @@ def _channels(run: ScenarioRun, signal: str) -> list[tuple[str, dict[str, str], 
             dash = "dash" if drive.endswith("2") else "solid"
             channels.append((drive, {"drive": drive}, colour, dash))
     else:
+        rails = result.rails
         for index, bearer in enumerate(bearers):
-            for rail in ("A", "B"):
+            on = run.design.bearer(bearer).rails
+            for rail in (r for r in rails if r in on):
                 channels.append((f"{bearer} rail {rail}", {"bearer": bearer, "rail": rail},
                                  COLOURS[index % len(COLOURS)],
-                                 "dash" if rail == "B" else "solid"))
+                                 "dash" if rail != rails[0] else "solid"))
     return channels
 
 
@@ -86,13 +88,19 @@ def time_figure(graph: str, run: ScenarioRun, pinned: ScenarioRun | None = None
     return {"data": traces, "layout": _layout(title, unit)}
 
 
-def _profiles(run: ScenarioRun) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _profiles(run: ScenarioRun) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                          list[str]]:
+    """(profile times [s], x [m], lateral and vertical (time, rail, x) [mm], the rails'
+    names) of the run's first two rails (the switch's pair, whatever a design calls
+    them)."""
     dataset = run.result.dataset
     lateral = dataset["profile_lateral"]
     vertical = dataset["profile_vertical"]
-    order = [list(map(str, lateral["rail"].values)).index(rail) for rail in ("A", "B")]
+    names = list(map(str, lateral["rail"].values))[:2]
+    order = [list(map(str, lateral["rail"].values)).index(rail) for rail in names]
     return (lateral["profile_time"].to_numpy(), lateral["x"].to_numpy(),
-            1e3 * lateral.to_numpy()[:, order, :], 1e3 * vertical.to_numpy()[:, order, :])
+            1e3 * lateral.to_numpy()[:, order, :], 1e3 * vertical.to_numpy()[:, order, :],
+            names)
 
 
 def shape_figure(run: ScenarioRun, pinned: ScenarioRun | None = None,
@@ -100,8 +108,8 @@ def shape_figure(run: ScenarioRun, pinned: ScenarioRun | None = None,
     """Both rails' deflected shape seen from above (lateral) and from the side
     (vertical), one frame per profile time, with a time slider and a play button.
     The pinned run, if any, moves with it (faint), at its own nearest profile time."""
-    times, x, lateral, vertical = _profiles(run)
-    pinned_profiles = _profiles(pinned) if pinned is not None else None
+    times, x, lateral, vertical, names = _profiles(run)
+    pinned_profiles = _profiles(pinned)[:4] if pinned is not None else None
     bearer_x = [b.position for b in run.design.bearers]
 
     def frame_traces(index: int) -> list[dict[str, Any]]:
@@ -113,16 +121,15 @@ def shape_figure(run: ScenarioRun, pinned: ScenarioRun | None = None,
             sets.insert(0, (p_x, p_lateral[near], p_vertical[near], True))
         for xs, lat, vert, faint in sets:
             for axis, values in (("y", lat), ("y2", vert)):
-                for rail, row in zip(("A", "B"), values, strict=True):
+                for k, (rail, row) in enumerate(zip(names, values, strict=False)):
                     traces.append({
                         "type": "scatter", "mode": "lines+markers", "x": xs.round(4).tolist(),
                         "y": row.round(3).tolist(), "yaxis": axis, "xaxis": "x",
                         "name": "pinned run" if faint else f"rail {rail}",
-                        "showlegend": axis == "y" and (not faint or rail == "A"),
+                        "showlegend": axis == "y" and (not faint or k == 0),
                         "marker": {"size": 3},
-                        "line": {"color": COLOURS[0] if rail == "A" else COLOURS[1],
-                                 "width": 3 if faint else 1.8,
-                                 "dash": "dash" if rail == "B" else "solid"},
+                        "line": {"color": COLOURS[k], "width": 3 if faint else 1.8,
+                                 "dash": "dash" if k else "solid"},
                         "opacity": PINNED_OPACITY if faint else 1.0})
         return traces
 

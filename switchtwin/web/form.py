@@ -29,6 +29,7 @@ PROBES: dict[str, tuple[Any, ...]] = {
     "integer": (-1, 10**9),
     "text": ("", "\u2400not-an-option"),
     "boolean": ("not a boolean",),
+    "list": ([], "not a list"),
 }
 #: The allowed range of a number field the validator accepts any finite value for.
 ANY_NUMBER = "a finite real number"
@@ -42,8 +43,8 @@ class Field:
 
     name: dotted name as in the file and in the validator's errors; path: the keys
     and list indices that reach it in the parsed TOML; group: the table it sits in
-    ("" for the top level); kind: "number", "integer", "text", "choice" or
-    "boolean"; value: as in the file (user units); allowed: the validator's range;
+    ("" for the top level); kind: "number", "integer", "text", "choice", "boolean" or
+    "list" (an array of numbers or names, typed as a TOML array); value: as in the file (user units); allowed: the validator's range;
     options: the choices of a "choice" field; note: the file's comment on the line.
     """
 
@@ -74,6 +75,8 @@ def _kind(value: Any) -> str:
         return "number"
     if isinstance(value, str):
         return "text"
+    if isinstance(value, list):
+        return "list"
     raise TypeError(f"no form field for a {type(value).__name__}")
 
 
@@ -233,6 +236,13 @@ def parse_entry(text: Any, kind: str) -> Any:
 
     Numbers are read as TOML would (``inf`` too); text that is not a number is passed
     on as it is, so the validator names the field and says what it must be."""
+    if kind == "list" and isinstance(text, str):
+        import tomllib
+
+        try:                       # a TOML array; anything else goes to the validator
+            return tomllib.loads(f"value = {text.strip()}")["value"]
+        except tomllib.TOMLDecodeError:
+            return text
     if kind in ("boolean", "text", "choice") or not isinstance(text, str):
         return text
     entry = text.strip().replace("_", "")
@@ -248,7 +258,12 @@ def parse_entry(text: Any, kind: str) -> Any:
 
 
 def format_entry(value: Any) -> str:
-    """A value as the field shows it (numbers as TOML writes them)."""
+    """A value as the field shows it (numbers as TOML writes them; a list as a TOML
+    array)."""
+    if isinstance(value, list):
+        import tomli_w
+
+        return tomli_w.dumps({"value": value}).split("=", 1)[1].strip()
     if isinstance(value, float):
         if math.isinf(value):
             return "inf" if value > 0 else "-inf"

@@ -25,11 +25,13 @@ import numpy as np
 from switchtwin.casestudy import ScenarioReport, report_scenario
 from switchtwin.design import Design, parse_design
 from switchtwin.errors import InputError, SwitchtwinError
-from switchtwin.scenarios import BUNDLED as BUNDLED_SCENARIOS
+from switchtwin.scenarios import BUNDLED_FILES
 from switchtwin.scenarios import FAULT_KINDS, ScenarioRun, parse_scenario, run_scenario
 from switchtwin.tables import read_toml
 
 LOG = logging.getLogger("switchtwin.web")
+#: The bundled scenarios a page offers (REPOINT's and the conventional switch's).
+BUNDLED_SCENARIOS = tuple(BUNDLED_FILES)
 __all__ = ["BUNDLED_SCENARIOS", "FAULT_KINDS", "Evaluation", "Twin"]
 
 #: Rail profiles kept per run, evenly over its duration (the animation's frames).
@@ -42,8 +44,7 @@ RESULT_FORMATS = {"csv": "to_csv", "nc": "to_netcdf", "mat": "to_mat"}
 
 def bundled_scenario(name: str) -> dict[str, Any]:
     """A bundled scenario file as its parsed TOML dict."""
-    data, _ = read_toml(name, "switchtwin.scenarios_data",
-                        {n: f"{n}.toml" for n in BUNDLED_SCENARIOS}, "scenario")
+    data, _ = read_toml(name, "switchtwin.scenarios_data", BUNDLED_FILES, "scenario")
     return data
 
 
