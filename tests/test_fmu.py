@@ -290,3 +290,29 @@ def test_an_instance_holds_the_thread_limit_until_terminated(fmus):
         finally:
             instance.close()
         assert blas_threads() == [2]
+
+
+def test_a_conventional_switch_as_an_fmu(tmp_path):
+    """The point machine's FMU: its parameters are the design's own (the crank, the
+    clutch), and an interlocking's request for reverse at 0.5 s (the end position, the
+    power on) throws it as run_scenario does the bundled throw (same lock, same stroke
+    end, 10-ms communication steps: within 0.05 deg and 0.1 A)."""
+    fmu = build_fmu("uk-conventional", tmp_path / "conventional.fmu")
+    names = {v.name for v in read_model_description(str(fmu)).modelVariables}
+    assert {"PMM1.command", "PMM1.enable", "PM.crank_radius", "clutch_torque"} <= names
+    assert "PM.cam_radius" not in names
+    # (fmpy sets an input at the start of each communication step: the request stands
+    # from the step that starts at 0.5 s)
+    inputs = np.array([(0.0, 0.0, 1.0), (0.49, 0.0, 1.0), (0.49 + 1e-9, np.pi, 1.0),
+                       (6.0, np.pi, 1.0)],
+                      dtype=[("time", float), ("PMM1.command", float), ("PMM1.enable", float)])
+    result = simulate_fmu(str(fmu), start_time=0.0, stop_time=6.0, output_interval=0.01,
+                          input=inputs)
+    throw = load_scenario("throw")
+    truth = run_scenario(load_design("uk-conventional"),
+                         replace(throw, duration=6.0, commands=throw.commands[:1]),
+                         SolverSettings(output_step=1e-3), profiles=False).result
+    angle = np.interp(result["time"], truth.time, truth.signal("cam_angle", drive="PMM1"))
+    current = np.interp(result["time"], truth.time, truth.signal("current", drive="PMM1"))
+    assert np.rad2deg(np.abs(result["PMM1.cam_angle"] - angle).max()) <= 0.05
+    assert np.abs(result["PMM1.current"] - current).max() <= 0.1

@@ -13,8 +13,9 @@ from switchtwin.design import BUNDLED, parse_design
 from switchtwin.errors import InputError, MissingExtraError, UsageError
 from switchtwin.stepper import INPUT_KINDS
 
-#: The design values an FMU exposes as parameters: (variable, TOML path, unit,
-#: description).  ``{bearer}`` stands for each bearer (its cam radius).
+#: The design values an FMU exposes as parameters, where the design has them: (variable,
+#: TOML path, unit, description).  ``{bearer}`` stands for each bearer (its cam radius, or
+#: its point machine's crank radius).
 PARAMETERS = (
     ("supply_voltage", ("supply", "voltage_V"), "V", "supply voltage (the voltage limit)"),
     ("gear_ratio", ("drive", "gear_ratio"), "1", "gearhead ratio of every drive"),
@@ -23,6 +24,10 @@ PARAMETERS = (
      "motor torque constant"),
     ("{bearer}.cam_radius", ("bearers", "{index}", "cam_radius_mm"), "mm",
      "cam radius of bearer {bearer} (throw 2 r, lift r)"),
+    ("{bearer}.crank_radius", ("bearers", "{index}", "crank_radius_mm"), "mm",
+     "crank radius of the point machine at {bearer} (its drive rod's stroke 2 r)"),
+    ("clutch_torque", ("drive", "clutch_torque_Nm"), "N.m",
+     "set torque of the point machines' friction clutch"),
     ("contact_stiffness_lateral", ("contact", "stiffness_lateral_N_per_mm"), "N/mm",
      "lateral stiffness of the cam pin in the hopper slot"),
     ("contact_stiffness_vertical", ("contact", "stiffness_vertical_N_per_mm"), "N/mm",
@@ -53,6 +58,8 @@ def _parameters(data: dict) -> list[dict]:
     for name, path, unit, text in PARAMETERS:
         if path[0] == "bearers":
             for index, bearer in enumerate(data["bearers"]):
+                if path[2] not in bearer:         # (a cam's radius, or a crank's)
+                    continue
                 rows.append({"name": name.format(bearer=bearer["name"]),
                              "path": ["bearers", index, path[2]], "unit": unit,
                              "description": text.format(bearer=bearer["name"]),

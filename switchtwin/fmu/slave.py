@@ -52,6 +52,7 @@ UNITS = {
     "mm": ({"m": 1}, 1e-3), "N/mm": ({"kg": 1, "s": -2}, 1e3),
     "Ohm": ({"kg": 1, "m": 2, "s": -3, "A": -2}, 1.0),
     "N.m/A": ({"kg": 1, "m": 2, "s": -2, "A": -1}, 1.0), "1": ({}, 1.0),
+    "N.m": ({"kg": 1, "m": 2, "s": -2}, 1.0),
 }
 
 #: Per-drive outputs: (key in Stepper.outputs, unit, description).
