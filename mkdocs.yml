@@ -79,7 +79,7 @@ nav:
       - Rails, drives, contacts and control: model.md
       - Sampled control: sampled-control.md
       - Adding a part: adding-a-part.md
-      # - Conventional switch: conventional.md   (to come)
+      - The conventional switch: conventional.md
   - Verification: verification.md
   - Benchmarks: benchmarks.md
   - Reference:

@@ -108,7 +108,7 @@ def instrumented(kernel):
     (folder / "instrumented_kernel.py").write_text(
         "from numba import njit\n"
         "from switchtwin.fast.wmethod import *\n"
-        "from switchtwin.fast.wmethod import _borrow_factors, _store_knot, eq, factor, solve\n"
+        "from switchtwin.fast.wmethod import _borrow_factors, _fresh_w, _store_knot, eq, factor, solve\n"
         f"from {__name__} import cycles\n\n"
         "@njit(error_model=\"numpy\")\n" + text + "\n")
     sys.path.insert(0, str(folder))

@@ -660,6 +660,14 @@ SCENARIO_MEANINGS: dict[str, str] = {
     "paper.settling_s": "the paper's settling time",
     "paper.peak_current_A": "the paper's peak motor current",
     "paper.peak_current_drive": "the drive the paper's peak current is of",
+    ".obstructions": "objects in the gaps of stock-rail contacts for this run (a gauge "
+                     "test): list `[[obstructions]]`",
+    ".expect": "what a standard's gauge test asks of the first move, where it differs from "
+               "a normal throw: table `[expect]`",
+    "obstructions[].contact": "the stock-rail contact, by name (e.g. `\"SRR4\"`)",
+    "obstructions[].thickness_mm": "the object's thickness (less than the gap there at rest)",
+    "expect.locked": "`false`: the lock must not engage",
+    "expect.detected": "`false`: detection must not be made",
 }
 
 SWEEP_MEANINGS: dict[str, str] = {
@@ -722,15 +730,10 @@ def _with(data: dict, path: Path_, value: Any) -> dict:
 
 
 def _kind(value: Any) -> str:
-    if isinstance(value, bool):
-        return "boolean"
-    if isinstance(value, int):
-        return "integer"
-    if isinstance(value, float):
-        return "number"
-    if isinstance(value, str):
-        return "text"
-    return "list"
+    """A value's kind as the web form has it (the probes differ by kind)."""
+    from switchtwin.web.form import value_kind
+
+    return value_kind(value)
 
 
 def _rejections(parse: Callable[[dict], Any], data: dict, path: Path_, present: bool,

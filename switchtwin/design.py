@@ -1312,11 +1312,7 @@ def _stretcher_bars(entries: Any, rails: tuple[RailSpec, ...], bearers: tuple[Be
         for rail in pair:
             _free_node(probes[rail], rail, position, position_field, table.data["position_mm"],
                        (*bearers, *supports, *bars))
-        law = StretcherBarLaw(
-            stiffness=table.positive("stiffness_kN_per_mm", "kN/mm") * 1e3 * N_PER_MM,
-            damping=table.nonnegative("damping_N_s_per_mm", "N s/mm") * N_PER_MM,
-            play=table.nonnegative("play_mm", "mm") * MM,
-            smoothing=table.positive("smoothing_mm", "mm") * MM)
+        law = StretcherBarLaw(**_link_law(table))
         table.finish()
         exact = float(probes[pair[0]].positions[probes[pair[0]].node_at(position)])
         bars.append(StretcherBarSite(name, exact, pair, law))
@@ -1360,15 +1356,21 @@ def _detection(table: Table) -> tuple[float, float]:
     return make * MM, release * MM
 
 
+def _link_law(table: Table) -> dict[str, float]:
+    """The stretcher bar's law's values as a link's table gives them (a stretcher bar, a
+    drive rod, a back drive), SI: ``stiffness_kN_per_mm``, ``damping_N_s_per_mm``,
+    ``play_mm`` (total free travel), ``smoothing_mm`` (its onsets)."""
+    return {"stiffness": table.positive("stiffness_kN_per_mm", "kN/mm") * 1e3 * N_PER_MM,
+            "damping": table.nonnegative("damping_N_s_per_mm", "N s/mm") * N_PER_MM,
+            "play": table.nonnegative("play_mm", "mm") * MM,
+            "smoothing": table.positive("smoothing_mm", "mm") * MM}
+
+
 def _drive_rod(table: Table) -> DriveRodLaw:
     """``[drive_rod]``: the drive rods of the drive-rod bearers, ``stiffness_kN_per_mm``
     (the rod and its pins, axial), ``damping_N_s_per_mm``, ``play_mm`` (its pins' total
     free travel, 0: none) and ``smoothing_mm`` (its onsets)."""
-    law = DriveRodLaw(
-        stiffness=table.positive("stiffness_kN_per_mm", "kN/mm") * 1e3 * N_PER_MM,
-        damping=table.nonnegative("damping_N_s_per_mm", "N s/mm") * N_PER_MM,
-        play=table.nonnegative("play_mm", "mm") * MM,
-        smoothing=table.positive("smoothing_mm", "mm") * MM)
+    law = DriveRodLaw(**_link_law(table))
     table.finish()
     return law
 
@@ -1414,10 +1416,7 @@ def _back_drives(entries: Any, rails: tuple[RailSpec, ...], bearers: tuple[Beare
             ratio=table.positive("ratio", ""),
             adjustment=(table.number("adjustment_mm") * MM if "adjustment_mm" in table.data
                         else 0.0),
-            stiffness=table.positive("stiffness_kN_per_mm", "kN/mm") * 1e3 * N_PER_MM,
-            damping=table.nonnegative("damping_N_s_per_mm", "N s/mm") * N_PER_MM,
-            play=table.nonnegative("play_mm", "mm") * MM,
-            smoothing=table.positive("smoothing_mm", "mm") * MM)
+            **_link_law(table))
         if law.ratio > 2.0:
             raise InputError(table.field("ratio"), law.ratio, "a stroke ratio in (0, 2]")
         table.finish()

@@ -534,6 +534,19 @@ def solve(mu, b, z, sw, work, fw, half):
 
 
 # -- borrowed arrays (see :func:`switchtwin.equations.borrowed`) -------------------------------
+@njit(cache=True, error_model="numpy", inline="always")
+def _fresh_w(t, y, f0, f_t, sw, mode, drifts, inputs, work, half, forcing, stats):
+    """W (the local Jacobians), the rates ``f0`` and (with ``forcing``) df/dt into ``f_t``
+    at the step's start (t, y), counted in ``stats``; returns whether the stages use
+    df/dt."""
+    eq.rhs_and_jacobians(t, y, f0, sw, mode, drifts, inputs, work, half)
+    stats[RHS_] += 1
+    forced = forcing and eq.time_derivative(t, y, f0, f_t, sw, mode, drifts, inputs, work,
+                                            half)
+    stats[JACOBIANS_] += 1
+    return forced
+
+
 @njit(cache=True)
 def _borrow_factors(fw):
     return Factors(eq.borrowed(fw.fac), eq.borrowed(fw.flex), eq.borrowed(fw.unit_a),
@@ -742,11 +755,8 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, out_source, knot_t, k
             if h < 1e-12:
                 return -1, h
             if age > 0:
-                eq.rhs_and_jacobians(t, y, f0, sw, mode, drifts, inputs, work, half)
-                stats[RHS_] += 1
-                forced = forcing and eq.time_derivative(t, y, f0, f_t, sw, mode, drifts,
-                                                        inputs, work, half)
-                stats[JACOBIANS_] += 1
+                forced = _fresh_w(t, y, f0, f_t, sw, mode, drifts, inputs, work, half,
+                                  forcing, stats)
                 age = 0
                 factored_mu = -1.0
             continue
@@ -799,13 +809,12 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, out_source, knot_t, k
             transition_at = t + min(1.0, fraction * (1.0 + EVENT_PAST) + EVENT_PAST) * span
             event_retargets += 1
             stats[TRANSITIONS_] += 1
-            stats[STEPS_] -= 1
+            stats[STEPS_] -= 1                    # (counted as accepted above: not so)
+            if stats.size > LIMITED_ + worst:
+                stats[LIMITED_ + worst] -= 1
             if refresh:            # W back at the step's start, where the retake begins
-                eq.rhs_and_jacobians(t, y, f0, sw, mode, drifts, inputs, work, half)
-                stats[RHS_] += 1
-                forced = forcing and eq.time_derivative(t, y, f0, f_t, sw, mode, drifts,
-                                                        inputs, work, half)
-                stats[JACOBIANS_] += 1
+                forced = _fresh_w(t, y, f0, f_t, sw, mode, drifts, inputs, work, half,
+                                  forcing, stats)
                 age = 0
                 factored_mu = -1.0
             continue

@@ -66,7 +66,8 @@ def field_name(path: Path) -> str:
     return text
 
 
-def _kind(value: Any) -> str:
+def value_kind(value: Any) -> str:
+    """The form field kind of a design file's value (:class:`Field`)."""
     if isinstance(value, bool):
         return "boolean"
     if isinstance(value, int):
@@ -207,7 +208,7 @@ def design_fields(data: dict[str, Any], notes: dict[str, str] | None = None) -> 
     notes = notes or {}
     fields = []
     for path, value in _leaves(data):
-        kind = _kind(value)
+        kind = value_kind(value)
         allowed = allowed_range(data, path, kind)
         options = _options(allowed) if kind == "text" else ()
         if options:
