@@ -52,7 +52,7 @@ class NotSupportedError(SwitchtwinError):
 #: df/dt: a W-method keeps its order for any W, so W may leave out the time column of
 #: the autonomous system's Jacobian (the command's df/dt) and the stages their gamma_i h
 #: df/dt.  ROS34PW2 without it takes 701 + 66 steps in ``normal`` against 691 + 67 at the
-#: same accuracy (0.0004 deg, 0.0066 A from the reference) and saves the units' second
+#: same accuracy (0.0004 deg, 0.0066 A from the reference, as measured then) and saves the units' second
 #: pass at every step's end (0.6 us of 14.8 per attempt); ROS2 needs it: without it,
 #: ``bearer1-fails`` took 36 310 steps against 7 948 when ROS2 ran it after the cut.
 METHOD_DEFAULTS = {"ros2": (3, True, 0.05, True, 0.8), "ros34pw2": (1, False, 0.25, False, 0.8)}
@@ -99,13 +99,14 @@ class FastSettings:
     relative tolerance (3e-5: 0.102 A on B1 shorted), only the currents'
     (``current_factor`` 10: 0.101 A) or only the released cams' (B3 shorted 0.110 A) did
     not bring them in.  The last five runs of the matrix were added after the choice, to
-    check it.  At these defaults every run is within 0.032 A and 0.008 deg (the largest:
-    B3 shorted 0.032 A; B1 shorted 0.019 A, where the reference itself moves by 0.019
-    and 0.052 A between rtol 1e-7, 1e-9 and 1e-8; paper cams, B3 shorted 0.020 A, whose
-    stick-slip sequence differs from the reference's, 400 events against 386, and stays
-    0.020 A off when tightened), in 1.3-1.5x the previous defaults' steps (``normal``
-    2,086), each 12-s run 0.11-1.1 s of wall time, the reference 1.8-13 s once its
-    kernels are loaded (36 s for a worker's first).  Tightened again (``tightened``,
+    check it.  At these defaults (and with a state event's step taken again to end at the
+    event, :func:`switchtwin.fast.wmethod.integrate_segment`) every run is within 0.032 A
+    and 0.007 deg (the largest: B3 shorted 0.032 A; B1 shorted 0.019 A, where the
+    reference itself moves by 0.019 and 0.052 A between rtol 1e-7, 1e-9 and 1e-8; paper
+    cams, B3 shorted 0.017 A, whose stick-slip sequence differs from the reference's, 400
+    events against 386, and stays 0.020 A off when tightened), in 1.3-1.5x the previous
+    defaults' steps (``normal`` 2,128), each 12-s run 0.14-1.9 s of wall time, the
+    reference 2.2-39 s.  Tightened again (``tightened``,
     ``run --check-accuracy``), eighteen of the twenty-one runs move toward the reference
     in both currents and cam angles; single-bearer's cam angles (0.0005 -> 0.0007 deg)
     and the paper cams' bearer1-fails currents (0.0003 -> 0.0003 A) move within the
