@@ -61,7 +61,7 @@ def _events(result: Result, drive: str, start: float, end: float) -> list[tuple[
             continue
         label, _, moment = entry.rpartition(" at ")
         t = float(moment.split()[0])
-        if start <= t < end and drive in label.split():
+        if start <= t < end and drive in label.replace("+", " ").split():
             out.append((t, label))
     return out
 

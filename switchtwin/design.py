@@ -1630,6 +1630,13 @@ def _stops_and_protection(top: Table, drive: DriveParameters) -> DriveParameters
                              "a lock zone in (0, 90) deg at each end of the travel")
         values.update(lock_low=math.radians(zone), lock_high=math.pi - math.radians(zone),
                       lock_gap=table.positive("gap_mm", "mm") * MM)
+        limit_low = values.get("limit_low", drive.limit_low)
+        if not limit_low < values["lock_low"]:
+            raise InputError(table.field("zone_deg"), zone,
+                             f"more than the end-of-stroke contacts' "
+                             f"{math.degrees(limit_low):g} deg inside the travel "
+                             f"(protection.limit_switch_margin_deg): the lock engages before "
+                             f"they cut the motor")
         table.finish()
     return replace(drive, **values) if values else drive
 

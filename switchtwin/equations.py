@@ -548,14 +548,8 @@ def unit_rates(t, d, s, load_torque, sw_cascade, drive_par, gain_par, mode, drif
     rate_p, rate_w, rate_i = 0.0, 0.0, 0.0
     if sw_cascade and not external and gain_par[d, DOL_] > 0.5:
         # A direct-on-line contactor: the supply in the commanded move's direction (a
-        # host's command, where it gives one: towards it from where the output is).
-        direction = command[2]
-        if inputs[d, IN_COMMAND] == inputs[d, IN_COMMAND]:
-            target = inputs[d, IN_COMMAND] + inputs[d, IN_COMMAND_RATE] * (
-                t - inputs[d, IN_COMMAND_TIME])
-            direction = 1.0 if target > angle_reading else -1.0 if target < angle_reading \
-                else 0.0
-        demand = contactor_voltage(gain_par, d, direction)
+        # host's contactor: its voltage from outside, :class:`switchtwin.stepper.Stepper`).
+        demand = contactor_voltage(gain_par, d, command[2])
         if want_jac:
             for i in range(5):
                 for j in range(6):
@@ -703,14 +697,14 @@ def guards(t, x, sw, mode, drifts, out):
             out[d, protection.DIODE] = protection.diode_guard(
                 mode[d, BLOCKED_] < 0.5, x[s[U_I]], bias,
                 1.0 if terminal == drive_part.DIODE_FORWARD else -1.0, resistance)
-        if mode[d, JAMMED_] < 0.5:
-            if mode[d, CLUTCH_] < 0.5:
-                out[d, protection.CLUTCH_SLIP] = clutch.breakaway_guard(
-                    p[CLUTCH_T_], clutch.spring_torque(p[KGH_], p[N_], x[s[U_TM]], x[s[U_TC]],
-                                                       mode[d, CLUTCH_ANCHOR_]))
-            else:
-                out[d, protection.CLUTCH_STICK] = clutch.reversal_guard(
-                    mode[d, CLUTCH_DIRECTION_], p[N_], x[s[U_WM]], x[s[U_WC]])
+        # (a jammed cam is held where it is; its clutch still slips above its setting)
+        if mode[d, CLUTCH_] < 0.5:
+            out[d, protection.CLUTCH_SLIP] = clutch.breakaway_guard(
+                p[CLUTCH_T_], clutch.spring_torque(p[KGH_], p[N_], x[s[U_TM]], x[s[U_TC]],
+                                                   mode[d, CLUTCH_ANCHOR_]))
+        else:
+            out[d, protection.CLUTCH_STICK] = clutch.reversal_guard(
+                mode[d, CLUTCH_DIRECTION_], p[N_], x[s[U_WM]], x[s[U_WC]])
         if mode[d, LOCK_] == lock.FREE:
             out[d, protection.LOCK] = lock.lock_guard(p[LOCK_LO_], p[LOCK_HI_], x[s[U_TC]])
         if mode[d, POWERED_] < 0.5 and mode[d, BRAKE_] > 0.5:

@@ -58,11 +58,13 @@ from switchtwin.parts import support as support_part
 from switchtwin.parts.drive import CAM_ANGLE, CURRENT, MOTOR_SPEED
 
 
-def cut(system, mode, x: NDArray, indices: NDArray, terminal: str = "open"):
+def cut(system, mode, x: NDArray, indices: NDArray, terminal: str = "open",
+        lost: bool = False):
     """``mode`` and ``x`` with the ``indices`` drives unpowered, their terminals in the
     ``terminal`` circuit ("open", "short", "diode": conducting the current's direction at
     the cut), their brakes engaged if the design has one; an open circuit's current is
-    set to 0."""
+    set to 0.  ``lost``: their power is lost to a fault (no command powers them again,
+    :meth:`StateEvents.rearm_towards`)."""
     indices = np.asarray(indices, dtype=int)
     code = np.full(indices.size, drive_part.TERMINALS[terminal])
     current = x[system.layout.unit_state[indices, CURRENT]]
@@ -80,12 +82,19 @@ def cut(system, mode, x: NDArray, indices: NDArray, terminal: str = "open"):
     x = x.copy()
     if terminal == "open":
         x[system.layout.unit_state[indices, CURRENT]] = 0.0
+    gone = mode.lost.copy()
+    if lost:
+        gone[indices] = True
     return replace(mode, powered=powered, brake_engaged=engaged, terminal=terminals,
-                   stuck=stuck, blocked=blocked), x
+                   stuck=stuck, blocked=blocked, lost=gone), x
 
 
 #: The guards that start and stop a timer rather than act at once.
 TIMERS = (protection.CURRENT, protection.STALL)
+#: How fast [rad/s] an output must be driven into a lock zone at a segment's start for a
+#: watching lock to be decided there (a throw's crank turns at about 1 rad/s; one at rest
+#: in its zone, pressed on its stop, a new command released, is not entering it).
+LOCK_ENTRY_SPEED = 1e-3
 #: The key of a drive's throw-time supervision among the deadlines (not a guard: set at
 #: each command).
 SUPERVISION = protection.N_GUARDS
@@ -115,6 +124,8 @@ class StateEvents:
         self.returning: set[int] = set()
         #: Drives their throw-time supervision cut: the next command powers them again.
         self.supervised: set[int] = set()
+        #: Drives whose watching lock has been seen between its zones since its release.
+        self._outside: set[int] = set()
         command = getattr(system.controller, "command", None)
         self._steps = tuple(getattr(command, "steps", ()))
         units = [unit.parameters for unit in system.assembly.units]
@@ -221,6 +232,7 @@ class StateEvents:
         high = float(x[self.system.layout.unit_state[drive, CAM_ANGLE]]) > 0.5 * math.pi
         gap = self.lock_gap(drive, high, x)
         state = mode.lock.copy()
+        self._outside.discard(drive)
         if lock_part.engages(gap, p.lock_gap):
             state[drive] = lock_part.ENGAGED
             what = "engages"
@@ -231,15 +243,21 @@ class StateEvents:
         return replace(mode, lock=state), label
 
     def command(self, t: float, mode):
-        """At a command step ``t`` [s]: every lock released, and the throw-time supervision
-        of each powered drive that has one started.  (mode, label or None)."""
+        """At a command step ``t`` [s]: :meth:`new_command`.  (mode, label or None)."""
         if not self._commands_act or not any(abs(moment - t) <= 1e-12
                                              for moment, _ in self._steps):
             return mode, None
+        return self.new_command(t, mode)
+
+    def new_command(self, t: float, mode):
+        """A new command at ``t`` [s] (a command step, a host's new request): every lock
+        released, and the throw-time supervision of each powered drive that has one
+        started.  (mode, label or None)."""
         for d, unit in enumerate(self.system.assembly.units):
             limit = unit.parameters.throw_time_limit
             if mode.powered[d] and math.isfinite(limit):
                 self.deadlines[(d, SUPERVISION)] = t + limit
+        self._outside.clear()               # (a released lock may be inside its zone)
         if not np.any(mode.lock != lock_part.FREE):
             return mode, None
         label = "lock released " + "+".join(self._name(d) for d in
@@ -317,8 +335,11 @@ class StateEvents:
         +1, -1, 0; a host's command or voltage, a command step) now moves back inside its
         travel, and with ``supervision`` each drive its throw-time supervision cut.
         Returns (mode, x, label or None)."""
-        back = [d for d, side in self.limited.items() if side * directions[d] < 0.0]
-        supervised = sorted(self.supervised - set(back)) if supervision else []
+        # (a drive whose power a fault took stays unpowered, whatever it was cut by before)
+        back = [d for d, side in self.limited.items()
+                if side * directions[d] < 0.0 and not mode.lost[d]]
+        supervised = (sorted(d for d in self.supervised - set(back) if not mode.lost[d])
+                      if supervision else [])
         if supervision:
             self.supervised.clear()
         if not back and not supervised:
@@ -470,9 +491,23 @@ class StateEvents:
                 continue
             if label:
                 changed.append(label)
+        # A watching lock already in a zone that its output is driven into (its crossing
+        # at this very instant, ended by another event): decided now.
+        layout = self.system.layout
         for d in range(n_drives):
-            if mode.jammed[d]:
+            if mode.lock[d] != lock_part.FREE:
                 continue
+            if guards[d, protection.LOCK] > 0.0:
+                self._outside.add(d)        # seen between the zones since its release
+                continue
+            if d not in self._outside:      # released inside a zone: not entering it
+                continue
+            high = float(x[layout.unit_state[d, CAM_ANGLE]]) > 0.5 * math.pi
+            speed = float(x[layout.unit_state[d, drive_part.CAM_SPEED]])
+            if mode.powered[d] and (speed if high else -speed) > LOCK_ENTRY_SPEED:
+                mode, label = self._lock(d, mode, x)
+                changed.append(label)
+        for d in range(n_drives):
             if mode.clutch[d] == clutch_part.STUCK and guards[d, protection.CLUTCH_SLIP] < 0.0:
                 mode, label = self._clutch(protection.CLUTCH_SLIP, d, mode, x)
             elif (mode.clutch[d] == clutch_part.SLIPPING

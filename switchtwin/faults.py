@@ -81,7 +81,7 @@ class PowerLoss:
         indices = _drive_indices(system, self.drive_names(system.design))
 
         def apply(mode: DriveMode, x: NDArray) -> tuple[DriveMode, NDArray]:
-            return cut(system, mode, x, indices, self.terminal)
+            return cut(system, mode, x, indices, self.terminal, lost=True)
 
         return ScheduledEvent(self.time, apply,
                               f"power loss {'+'.join(self.drive_names(system.design))}")

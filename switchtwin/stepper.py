@@ -41,7 +41,9 @@ INPUT_KINDS = ("commands", "voltages")
 @dataclass(frozen=True)
 class StepperState:
     """A saved state of a :class:`Stepper` (time [s], state vector, mode, inputs, last
-    step [s], pending trips: (drive, guard) -> deadline [s])."""
+    step [s], pending trips: (drive, guard) -> deadline [s]; the limit switches' and the
+    supervision's cuts that a command may undo; the host's last request and a
+    contactor's direction)."""
 
     time: float
     state: NDArray
@@ -49,6 +51,9 @@ class StepperState:
     inputs: NDArray
     step: float
     deadlines: dict[tuple[int, int], float] = field(default_factory=dict)
+    cuts: tuple = ()
+    request: NDArray | None = None
+    direction: NDArray | None = None
 
 
 class Stepper:
@@ -73,6 +78,8 @@ class Stepper:
         cascade = CascadedPI(chosen.gains, SigmoidCommand((), chosen.command_duration, 0.0),
                              len(design.drives), design.drive.supply_voltage)
         self.system = SwitchSystem(design, cascade)
+        #: A direct-on-line contactor: fed the supply in the host's requested direction.
+        self._contactor = chosen.gains.direct_on_line
         self.path = FastPath(self.system)
         self.settings = settings or FastSettings(method="ros2")
         self.drive_names = self.system.drive_names
@@ -91,6 +98,11 @@ class Stepper:
             self.inputs[:, eq.IN_VOLTAGE] = 0.0
         self._step = 1e-4
         self._pending = None
+        #: The last end position the host asked each drive for [rad], and a direct-on-line
+        #: contactor's direction, latched from the host's last change of it.
+        self._request = self.inputs[:, eq.IN_COMMAND].copy() if self.input_kind == "commands" \
+            else np.zeros(len(self.drive_names))
+        self._direction = np.zeros(len(self.drive_names))
         self.events = StateEvents(self.system)
         self._tolerances = self.path.tolerances(self.settings)
 
@@ -101,13 +113,23 @@ class Stepper:
 
     def save(self) -> StepperState:
         """The present state, to :meth:`restore` later."""
+        events = self.events
         return StepperState(self.time, self.state.copy(), self.mode, self.inputs.copy(),
-                            self._step, dict(self.events.deadlines))
+                            self._step, dict(events.deadlines),
+                            (dict(events.limited), set(events.returning),
+                             set(events.supervised)),
+                            self._request.copy(), self._direction.copy())
 
     def restore(self, saved: StepperState) -> None:
         self.time, self.state = saved.time, saved.state.copy()
         self.mode, self.inputs, self._step = saved.mode, saved.inputs.copy(), saved.step
         self.events.deadlines = dict(saved.deadlines)
+        if saved.cuts:
+            limited, returning, supervised = saved.cuts
+            self.events.limited, self.events.returning = dict(limited), set(returning)
+            self.events.supervised = set(supervised)
+        if saved.request is not None:
+            self._request, self._direction = saved.request.copy(), saved.direction.copy()
 
     # -- inputs --------------------------------------------------------------------------
     def set_commands(self, angles: NDArray, at: float | None = None) -> None:
@@ -151,6 +173,7 @@ class Stepper:
     def step(self, duration: float) -> None:
         """Advance by ``duration`` [s] with the present inputs held."""
         duration = require_positive("step", duration, "s")
+        changed = np.zeros(len(self.drive_names), dtype=bool)
         if self._pending is not None:
             target, at = self._pending
             at = self.time + duration if at is None else at
@@ -160,14 +183,27 @@ class Stepper:
             self.inputs[:, eq.IN_COMMAND_TIME] = self.time
             self.inputs[:, eq.IN_COMMAND_RATE] = (target - start) / span
             self._pending = None
+            changed = target != self._request
+            self._direction = np.where(changed, np.sign(target - self._request),
+                                       self._direction)
+            self._request = target.copy()
         # A limit switch opens the direction of travel only: a command (or a voltage) that
-        # drives a cut drive back inside its travel closes it again.
+        # drives a cut drive back inside its travel closes it again.  A contactor's
+        # direction is the host's last change of request (a point machine runs on to its
+        # end-of-stroke contact, not to the angle asked); a cascade's, towards its command.
         angles = self.state[self.system.layout.unit_state[:, CAM_ANGLE]]
-        towards = (np.sign(self._command_at(self.time + duration) - angles)
-                   if self.input_kind == "commands"
-                   else np.sign(np.nan_to_num(self.inputs[:, eq.IN_VOLTAGE])))
-        self.mode, self.state, _ = self.events.rearm_towards(self.time, self.mode,
-                                                             self.state, towards)
+        if self.input_kind == "voltages":
+            towards = np.sign(np.nan_to_num(self.inputs[:, eq.IN_VOLTAGE]))
+        elif self._contactor:
+            towards = self._direction
+        else:
+            towards = np.sign(self._command_at(self.time + duration) - angles)
+        self.mode, self.state, _ = self.events.rearm_towards(
+            self.time, self.mode, self.state, towards, supervision=bool(changed.any()))
+        if changed.any():                  # a new request: a throw (locks, supervision)
+            self.mode, _ = self.events.new_command(self.time, self.mode)
+        if self._contactor and self.input_kind == "commands":
+            self.inputs[:, eq.IN_VOLTAGE] = self._direction * self.design.drive.supply_voltage
         atol, rtol = self._tolerances
         table, gamma, order = wmethod.W_METHODS[self.settings.method
                                                 if self.settings.method != "auto" else "ros2"]

@@ -124,7 +124,8 @@ class DriveMode:
     clutch: its clutch's state (:data:`switchtwin.parts.clutch.STUCK`, ``SLIPPING``; None:
     all stuck), clutch_direction: the way it slips (+1, -1), clutch_anchor: its slip so
     far [rad] (None: 0);
-    lock: its lock's state (:data:`switchtwin.parts.lock.FREE`, ...; None: all free).
+    lock: its lock's state (:data:`switchtwin.parts.lock.FREE`, ...; None: all free);
+    lost: its power lost to a fault, which no command gives back (None: none).
 
     And of the connectors (arrays per connector; only a support's mean anything):
     friction: its friction state (:data:`switchtwin.parts.support.STUCK`, ``SLIPPING``,
@@ -145,6 +146,7 @@ class DriveMode:
     clutch_direction: NDArray | None = None
     clutch_anchor: NDArray | None = None
     lock: NDArray | None = None
+    lost: NDArray | None = None
     friction: NDArray | None = None
     direction: NDArray | None = None
     anchor: NDArray | None = None
@@ -161,6 +163,8 @@ class DriveMode:
                               ("clutch_anchor", 0.0), ("lock", 0.0)):
             if getattr(self, name) is None:
                 object.__setattr__(self, name, np.full(n, default))
+        if self.lost is None:
+            object.__setattr__(self, "lost", np.zeros(n, dtype=bool))
         connectors = next((a.size for a in (self.friction, self.direction, self.anchor)
                            if a is not None), 0)
         for name, default in (("friction", 0.0), ("direction", 1.0), ("anchor", 0.0)):

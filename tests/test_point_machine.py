@@ -259,6 +259,14 @@ def test_gauges_between_the_thresholds_show_where_lock_and_detection_change() ->
         at_lock = float(entry.split("gap ")[1].split()[0])
         engaged = entry.startswith("lock engages")
         assert at_lock < gauge                                    # pressed in
+        # the decision read the closing rail's gap where and when the crank entered the
+        # zone: the run's own gap signal there, and the crank at the lock angle
+        moment = float(entry.split(" at ")[1].split()[0])
+        gap = np.interp(moment, result.time,
+                        result.signal("stock_rail_gap", stock_rail_contact="SRR4"))
+        assert 1e3 * gap == pytest.approx(at_lock, abs=0.006)
+        crank = np.interp(moment, result.time, result.signal("cam_angle", drive="PMM1"))
+        assert crank == pytest.approx(DESIGN.drive.lock_high, abs=2e-4)
         assert engaged == (at_lock <= 2.5)
         end_gap = result.signal("detection_gap", detector="PMM1 high")[-1] * 1e3
         detected = bool(result.signal("detection", detector="PMM1 high")[-1])
@@ -345,3 +353,75 @@ def test_the_web_page_carries_the_conventional_switch() -> None:
     for field in lists:
         assert parse_entry(format_entry(field.value), "list") == field.value
     create_app("uk-conventional")
+
+
+# -- what a field review found ------------------------------------------------------------
+def test_a_machine_whose_power_a_fault_took_stays_cut() -> None:
+    """Power lost between the throws (at 6 s, the machine already cut by its end-of-stroke
+    contact): the next command does not power it again, so the return throw is not made;
+    the same after a supervision cut."""
+    from switchtwin.faults import PowerLoss
+
+    throw = load_scenario("throw")
+    run = run_scenario(DESIGN, dataclasses.replace(throw, faults=(PowerLoss(("PMM1",), 6.0),)),
+                       profiles=False).result
+    assert not events(run, "limit switch re-armed PMM1")[1:]        # (only at 0.5 s)
+    assert np.degrees(run.signal("cam_angle", drive="PMM1")[-1]) > 170.0
+    gauge = load_scenario("gauge-3.5mm")
+    run = run_scenario(DESIGN, dataclasses.replace(gauge, faults=(PowerLoss(("PMM1",), 11.0),)),
+                       profiles=False).result
+    assert events(run, "throw-time supervision") and not events(run, "re-armed after")
+
+
+def test_a_host_releases_the_lock_and_starts_the_supervision_with_each_request() -> None:
+    """Stepped by a host (the FMU) through the 3.5-mm gauge test: the lock is blocked, the
+    supervision cuts the machine 10 s after the request, the request back releases the lock
+    and the machine locks at the other end, at the run in one go's times; with no holding
+    brake the crank coasts past its cut-off and the contactor, latched to the request, does
+    not drive it back."""
+    from switchtwin.stepper import Stepper
+
+    scenario = load_scenario("gauge-3.5mm")
+    truth = run_scenario(DESIGN, scenario, profiles=False).result
+    stepper = Stepper(scenario_system(DESIGN, scenario).design)
+    while stepper.time < scenario.duration - 1e-9:
+        t = stepper.time + 1e-2
+        target = 0.0
+        for moment, angle in scenario.commands:
+            if t > moment + 1e-9:
+                target = angle
+        stepper.set_commands(np.array([target]))
+        stepper.step(1e-2)
+    log = [(t, label) for t, label in stepper.events.log if not label.startswith("S")]
+    for start in ("lock blocked", "throw-time supervision", "lock released", "lock engages"):
+        mine = [t for t, label in log if label.startswith(start)]
+        assert mine == pytest.approx(events(truth, start), abs=0.011), start
+    free = dataclasses.replace(DESIGN, brake=False)
+    stepper = Stepper(free)
+    powered = []
+    while stepper.time < 8.0 - 1e-9:
+        stepper.set_commands(np.array([np.pi if stepper.time >= 0.5 - 1e-9 else 0.0]))
+        stepper.step(1e-2)
+        powered.append(bool(stepper.mode.powered[0]))
+    assert not powered[-1] and not any(powered[500:])            # cut, and kept cut
+    assert sum(label.startswith("limit switch re-armed") for _, label in stepper.events.log) == 1
+
+
+def test_a_jammed_crank_slips_its_clutch_and_runs_without_transition_steps() -> None:
+    """A jam of the crank mid-throw: the clutch slips at its set torque (the gearhead passes
+    no more than it), where a jam without it held the stall current; the fast path runs with
+    its transition steps disabled (0), as documented."""
+    from switchtwin.faults import CamJam
+    from switchtwin.fast import FastSettings
+
+    throw = load_scenario("throw")
+    jammed = dataclasses.replace(throw, duration=6.0, commands=throw.commands[:1],
+                                 faults=(CamJam("PMM1", 2.0),))
+    run = run_scenario(DESIGN, jammed, profiles=False).result
+    assert events(run, "clutch slips")
+    t = run.time
+    torque = np.abs(run.signal("gearhead_torque", drive="PMM1")[t > 2.5])
+    assert torque.max() <= DESIGN.drive.clutch_torque * (1 + 1e-6)
+    plain = run_scenario(DESIGN, throw, SolverSettings(fast=FastSettings(transition_step=0.0)),
+                         profiles=False).result
+    assert len(events(plain, "lock engages")) == 2

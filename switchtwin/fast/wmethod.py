@@ -872,6 +872,6 @@ def integrate_segment(t0, t1, y, h, out_times, out_states, out_source, knot_t, k
         growth = min(4.0, max(0.2, safety * max(error, 1e-10) ** -exponent))
         if growth < 1.0 or growth > 1.2 or factored_mu < 0.0:
             h *= growth
-        if passed:
+        if passed and watching:                   # (an event's retake caps nothing)
             h = min(h, transition_step)
     return index, h

@@ -215,6 +215,12 @@ class DriveParameters:
             raise InputError("drive.lock_low", locked,
                              "0 < lock_low < pi/2 < lock_high < pi [rad]: each lock zone "
                              "within its half of the travel (-inf, inf: no lock)")
+        if locked != (-math.inf, math.inf) and not (self.limit_low < self.lock_low
+                                                    and self.lock_high < self.limit_high):
+            raise InputError("drive.lock_low", locked,
+                             f"lock zones that begin before the end-of-stroke contacts cut "
+                             f"the motor: limit_low < lock_low and lock_high < limit_high "
+                             f"({self.limit_low:.4g}, {self.limit_high:.4g} rad)")
         if not self.limit_low < 0.5 * math.pi < self.limit_high:
             raise InputError("drive.limit_low", (self.limit_low, self.limit_high),
                              "limit_low < pi/2 < limit_high [rad]: one limit switch on "

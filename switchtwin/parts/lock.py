@@ -6,9 +6,11 @@ stroke (its output beyond ``lock_high``, or below ``lock_low`` on the way back [
 lock dog enters the notch of the lock slide, which lines up only if the switch rail that
 closes there has come within the lock's gap of its stock rail (``lock_gap`` [m], set
 between the gauges it must and must not lock with: UK practice, locks with 1.5 mm at the
-first slide chair, does not with 3.5 mm).  The gap is read where the machine's lock
-checks it, at a stock-rail contact of the closing rail
-(:func:`switchtwin.parts.stock_rail.gap`, to the stock rail itself).
+first slide chair, does not with 3.5 mm).  The gap is read at a stock-rail contact of the
+closing rail that the design names (:func:`switchtwin.parts.stock_rail.gap`, to the stock
+rail itself), at the instant the output **enters** the lock zone: the blade is then within
+the rest of the stroke (a crank's last ``zone_deg``: about a millimetre) and the drive
+rod's own give of its final position, so ``lock_gap`` is a gap at the zone's entry.
 
 As a state event (:func:`lock_guard` falling through 0, the output entering a lock zone):
 
