@@ -36,6 +36,9 @@ from switchtwin.threads import limited
 
 #: What a host may drive the switch with.
 INPUT_KINDS = ("commands", "voltages")
+#: The least change of a host's command that is a new request [rad] (its own input's
+#: interpolation moves a held value by round-off).
+REQUEST_CHANGE = 1e-6
 
 
 @dataclass(frozen=True)
@@ -85,6 +88,13 @@ class Stepper:
         self.drive_names = self.system.drive_names
         self.reset()
 
+    @property
+    def contactor(self) -> bool:
+        """Whether the drives run on a direct-on-line contactor: a command is then a
+        request for an end position (the supply switched the way it lies), not an angle
+        to follow."""
+        return self._contactor
+
     # -- state ---------------------------------------------------------------------------
     def reset(self) -> None:
         """Back to the static equilibrium at rest, t = 0, every drive powered, commands 0."""
@@ -103,6 +113,8 @@ class Stepper:
         self._request = self.inputs[:, eq.IN_COMMAND].copy() if self.input_kind == "commands" \
             else np.zeros(len(self.drive_names))
         self._direction = np.zeros(len(self.drive_names))
+        #: The drives the host disabled (set_enabled gives these, and only these, back).
+        self._disabled = np.zeros(len(self.drive_names), dtype=bool)
         self.events = StateEvents(self.system)
         self._tolerances = self.path.tolerances(self.settings)
 
@@ -147,13 +159,18 @@ class Stepper:
         self.inputs[:, eq.IN_VOLTAGE] = self._per_drive(voltages, "voltages")
 
     def set_enabled(self, enabled: NDArray) -> None:
-        """Which drives have power; a drive losing it becomes an open circuit."""
+        """Which drives have power; a drive losing it becomes an open circuit.  Enabling
+        gives power back to a drive the host disabled, not to one the drive's own
+        protection cut (its end-of-stroke contact, a trip, the supervision: a command
+        closes those again, as :meth:`step` says)."""
         flags = self._per_drive(enabled, "enabled").astype(bool)
         lost = self.mode.powered & ~flags
         if lost.any():
             self.mode, self.state = cut(self.system, self.mode, self.state,
                                         np.flatnonzero(lost))
-        back = flags & ~self.mode.powered
+        self._disabled |= lost
+        back = flags & self._disabled & ~self.mode.powered
+        self._disabled &= ~flags
         if back.any():
             self.mode = dataclasses.replace(
                 self.mode, powered=self.mode.powered | back,
@@ -183,7 +200,8 @@ class Stepper:
             self.inputs[:, eq.IN_COMMAND_TIME] = self.time
             self.inputs[:, eq.IN_COMMAND_RATE] = (target - start) / span
             self._pending = None
-            changed = target != self._request
+            # (a host's interpolated input wanders by round-off: 1 urad is no new request)
+            changed = np.abs(target - self._request) > REQUEST_CHANGE
             self._direction = np.where(changed, np.sign(target - self._request),
                                        self._direction)
             self._request = target.copy()

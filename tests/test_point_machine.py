@@ -280,6 +280,21 @@ def test_gauges_between_the_thresholds_show_where_lock_and_detection_change() ->
     assert detections == [True, True, True, True, True, False, False]
 
 
+def requested(stepper, scenario, step: float):
+    """Step ``stepper`` through ``scenario`` as an interlocking would: each step asks for
+    the end position the scenario's last command by the step's end names; yields the
+    outputs after each step."""
+    while stepper.time < scenario.duration - 1e-9:
+        t = stepper.time + step
+        target = 0.0
+        for moment, angle in scenario.commands:
+            if t > moment + 1e-9:
+                target = angle
+        stepper.set_commands(np.array([target]))
+        stepper.step(step)
+        yield stepper.outputs()
+
+
 def test_a_host_steps_the_point_machine_as_the_whole_run_goes() -> None:
     """The FMU's stepper on the conventional switch, 1-ms steps, the host commanding the
     end position (as an interlocking asks for normal or reverse): its end-of-stroke contact
@@ -292,15 +307,7 @@ def test_a_host_steps_the_point_machine_as_the_whole_run_goes() -> None:
                          profiles=False).result
     stepper = Stepper(DESIGN)
     times, angles, currents = [], [], []
-    while stepper.time < scenario.duration - 1e-9:
-        t = stepper.time + 1e-3
-        target = 0.0
-        for moment, angle in scenario.commands:
-            if t > moment + 1e-9:
-                target = angle
-        stepper.set_commands(np.array([target]))
-        stepper.step(1e-3)
-        values = stepper.outputs()
+    for values in requested(stepper, scenario, 1e-3):
         times.append(stepper.time)
         angles.append(values["cam_angle"][0])
         currents.append(values["current"][0])
@@ -384,14 +391,8 @@ def test_a_host_releases_the_lock_and_starts_the_supervision_with_each_request()
     scenario = load_scenario("gauge-3.5mm")
     truth = run_scenario(DESIGN, scenario, profiles=False).result
     stepper = Stepper(scenario_system(DESIGN, scenario).design)
-    while stepper.time < scenario.duration - 1e-9:
-        t = stepper.time + 1e-2
-        target = 0.0
-        for moment, angle in scenario.commands:
-            if t > moment + 1e-9:
-                target = angle
-        stepper.set_commands(np.array([target]))
-        stepper.step(1e-2)
+    for _ in requested(stepper, scenario, 1e-2):
+        pass
     log = [(t, label) for t, label in stepper.events.log if not label.startswith("S")]
     for start in ("lock blocked", "throw-time supervision", "lock released", "lock engages"):
         mine = [t for t, label in log if label.startswith(start)]

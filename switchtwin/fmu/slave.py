@@ -268,13 +268,15 @@ class Switchtwin(Fmi2Slave):
                 return self._fail(ValueError(
                     f"communication point {current_time:.9g} s is not the FMU's time "
                     f"{self._start + stepper.time:.9g} s"))
-            if not np.array_equal(self.enable, stepper.mode.powered):
-                stepper.set_enabled(self.enable)
+            stepper.set_enabled(self.enable)       # (a host's switch: cheap when unchanged)
             if self._inputs == "commands":
                 command = self.command.copy()
                 slope = (np.zeros_like(command) if self._last_command is None
                          else (command - self._last_command) / self._last_step)
-                stepper.set_commands(command + slope * step_size)
+                # (a point machine's contactor takes the end position asked for as it
+                # is: a request, not a trajectory to extrapolate)
+                stepper.set_commands(command if stepper.contactor
+                                     else command + slope * step_size)
                 self._last_command, self._last_step = command, step_size
             else:
                 stepper.set_voltages(self.voltage)
