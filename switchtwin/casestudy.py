@@ -1024,7 +1024,8 @@ def worst_margins(requirements: list[Requirement]) -> list[LimitMargin]:
 class MoveFigures:
     """One move's figures: the slowest live drive's settling time from the command and
     10-90 % rise time [s] (with those drives), the first bearer's lateral position at
-    the move's end [m]."""
+    the move's end [m]; a conventional switch's: its throw time from the command to
+    detection in ``settling`` (NaN: not detected), no rise time."""
 
     move: str
     command_time: float
@@ -1056,7 +1057,17 @@ def headline(report: ScenarioReport) -> Headline:
     metrics, design = report.metrics, report.run.design
     first = design.bearers[0].name
     moves = []
+    conventional = is_conventional(design)
     for move in metrics.moves:
+        if conventional:        # a point machine's move: its throw time to detection
+            times = [r.value for r in report.requirements
+                     if r.name == "throw time" and r.move == move.move.name]
+            where = next((r.where for r in report.requirements if r.move == move.move.name),
+                         "")
+            moves.append(MoveFigures(move.move.name, move.move.command_time,
+                                     min(times) if times else math.nan, where, math.nan,
+                                     where, move.position[first]))
+            continue
         if not move.step:
             continue
         settle = max(move.step, key=lambda d: move.step[d].settling_time)

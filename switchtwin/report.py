@@ -473,17 +473,26 @@ def headline_matrix(study) -> tuple[list[str], list[list[str]]]:
     and disk margins, the energy drawn."""
     from switchtwin.casestudy import headline
 
+    from switchtwin.conventional import is_conventional
+
     runs = _runs(study)
     figures = [headline(r) for r in runs]
     header = ["figure"] + [run_label(study, r).replace(" (", "\n(") for r in runs]
     rows: list[list[str]] = []
+    # (a conventional switch's moves: the throw time to detection; no control loops)
+    conventional = is_conventional(study.design)
     moves = list(dict.fromkeys(m.move for f in figures for m in f.moves))
     for move in moves:
         cells = []
         for f in figures:
             m = next((m for m in f.moves if m.move == move), None)
-            cells.append("-" if m is None else f"{_format(m.settling)} / {_format(m.rise)}")
-        rows.append([f"{move}: settling / rise [s]", *cells])
+            if m is None or (conventional and not math.isfinite(m.settling)):
+                cells.append("-")             # (a move that is not a normal throw)
+            else:
+                cells.append(_format(m.settling) if conventional
+                             else f"{_format(m.settling)} / {_format(m.rise)}")
+        rows.append([f"{move}: " + ("throw time to detection [s]" if conventional
+                                    else "settling / rise [s]"), *cells])
     first = figures[0].first_bearer if figures else ""
     if figures and figures[0].moves:
         rows.append([f"throw at {first} [mm]",
@@ -497,11 +506,14 @@ def headline_matrix(study) -> tuple[list[str], list[list[str]]]:
     def pair(value) -> str:
         return "-" if value is None else f"{_format(value[0])} {value[1]}"
 
-    rows.append(["loop gain margin, worst [dB]", *(pair(f.gain_margin) for f in figures)])
-    rows.append(["loop phase margin, worst [deg]", *(pair(f.phase_margin) for f in figures)])
-    rows.append(["disk margins [dB / deg]",
-                 *("-" if f.disk is None else f"{_format(f.disk[0])} / {_format(f.disk[1])}"
-                   for f in figures)])
+    if not conventional:
+        rows.append(["loop gain margin, worst [dB]",
+                     *(pair(f.gain_margin) for f in figures)])
+        rows.append(["loop phase margin, worst [deg]",
+                     *(pair(f.phase_margin) for f in figures)])
+        rows.append(["disk margins [dB / deg]",
+                     *("-" if f.disk is None else f"{_format(f.disk[0])} / {_format(f.disk[1])}"
+                       for f in figures)])
     rows.append(["energy drawn [J]", *(_format(f.drawn, 1) for f in figures)])
     return header, rows
 

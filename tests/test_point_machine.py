@@ -329,6 +329,9 @@ def test_the_main_job_runs_the_conventional_switch(tmp_path, capsys) -> None:
     out = " ".join(capsys.readouterr().out.split())          # (wrapped to the terminal)
     assert f"ALL REQUIREMENTS PASS in: {', '.join(CONVENTIONAL)}" in out
     assert "blocked at its lock" in out and "throw-time supervision cut it at 10.50 s" in out
+    # its headline figures are a point machine's: throw times, no control loops
+    assert "forward: throw time to detection [s] 2.94 2.94 - -" in out
+    assert "loop gain margin" not in out
     for name in CONVENTIONAL:
         assert (tmp_path / "results" / f"{name}.csv").is_file()
     assert (tmp_path / "report.html").is_file()
