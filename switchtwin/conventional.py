@@ -66,6 +66,12 @@ def _events(result: Result, drive: str, start: float, end: float) -> list[tuple[
     return out
 
 
+def _lock_gap(label: str) -> float:
+    """The gap [mm] a lock event's label gives ("lock engages PMM1 (gap 0.72 mm)"; NaN
+    for none)."""
+    return float(label.split("gap ")[1].split()[0]) if "gap " in label else math.nan
+
+
 def move_verdicts(result: Result, design: Design, scenario: Scenario) -> list[Requirement]:
     """Every verdict of every move of every point machine (see the module docstring)."""
     rows: list[Requirement] = []
@@ -80,8 +86,7 @@ def move_verdicts(result: Result, design: Design, scenario: Scenario) -> list[Re
             labels = [label for _, label in events]
             engaged = [label for label in labels if label.startswith("lock engages")]
             blocked = [label for label in labels if label.startswith("lock blocked")]
-            gap = (engaged or blocked or [""])[0]
-            gap_mm = float(gap.split("gap ")[1].split()[0]) if "gap " in gap else math.nan
+            gap_mm = _lock_gap((engaged or blocked or [""])[0])
             want_lock = expect.get("locked", True)
             rows.append(Requirement(
                 "locked" if want_lock else "not locked",
@@ -134,9 +139,8 @@ def conventional_outcome(result: Result, design: Design, scenario: Scenario) -> 
             parts = []
             for t, label in events:
                 if label.startswith(("lock engages", "lock blocked")):
-                    gap = label.split("gap ")[1].split()[0]
                     parts.append(("locked" if "engages" in label else
-                                  "blocked at its lock") + f" at a {gap}-mm gap")
+                                  "blocked at its lock") + f" at a {_lock_gap(label):.2f}-mm gap")
                 elif label.startswith("clutch slips") and "clutch slipped" not in parts:
                     parts.append("clutch slipped")
                 elif label.startswith(PROTECTION):

@@ -83,8 +83,8 @@ from switchtwin.parts import (back_drive, cam, clutch, deck, drive_rod, end_stop
                               hopper_walls, lock, stock_rail, stretcher_bar, support)
 from switchtwin.parts import drive as drive_part
 from switchtwin.parts.drive import (BC_, BM_, CGH_, CLUTCH_T_, DIODE_FORWARD, DIODE_REVERSE,
-                                    JC_, J_, KB_, KGH_, KT_, L_, LOCK_HI_, LOCK_LO_, N_, R_,
-                                    SC_, SEPS_, SHI_, SK_, SLO_, TB_, TC_, VD_, WEPS_)
+                                    JC_, J_, KGH_, L_, LOCK_HI_, LOCK_LO_, N_, SC_, SEPS_,
+                                    SHI_, SK_, SLO_, TB_, TC_, VD_, WEPS_)
 
 #: Largest residual of a closing ledger, as a fraction of the energy drawn from the supply.
 CLOSURE = 0.005
@@ -161,19 +161,19 @@ def connector_storage(c, x, sw, work, mode):
         p1 = sw.con_port[c, 1]
         stretch = work.port_u[2 * p1] - y
         rate = work.port_v[2 * p1] - vy
-        return (stretcher_bar.potential(par[stretcher_bar.K_], par[stretcher_bar.PLAY_],
-                                        par[stretcher_bar.EPS_], stretch),
-                stretcher_bar.dissipation(par[stretcher_bar.C_], par[stretcher_bar.PLAY_],
-                                          par[stretcher_bar.EPS_], stretch, rate), 0.0, 0.0)
+        energy, dissipated = stretcher_bar.storage(
+            par[stretcher_bar.K_], par[stretcher_bar.C_], par[stretcher_bar.PLAY_],
+            par[stretcher_bar.EPS_], stretch, rate)
+        return energy, dissipated, 0.0, 0.0
     if kind == eq.BACK_DRIVE:
         p1 = sw.con_port[c, 1]
         ratio = par[back_drive.RATIO_]
         stretch = back_drive.stretch(ratio, par[back_drive.ADJUST_], y, work.port_u[2 * p1])
         rate = work.port_v[2 * p1] - ratio * vy
-        return (stretcher_bar.potential(par[back_drive.K_], par[back_drive.PLAY_],
-                                        par[back_drive.EPS_], stretch),
-                stretcher_bar.dissipation(par[back_drive.C_], par[back_drive.PLAY_],
-                                          par[back_drive.EPS_], stretch, rate), 0.0, 0.0)
+        energy, dissipated = stretcher_bar.storage(
+            par[back_drive.K_], par[back_drive.C_], par[back_drive.PLAY_],
+            par[back_drive.EPS_], stretch, rate)
+        return energy, dissipated, 0.0, 0.0
     if kind == eq.HOPPER:
         p1 = sw.con_port[c, 1]
         potential, dissipated = 0.0, 0.0
@@ -192,11 +192,10 @@ def connector_storage(c, x, sw, work, mode):
     k = eq.LAW_
     if kind == eq.DRIVE_ROD:               # the stretcher bar's law on the rod's stretch
         stretch, rate = py - y, jy * omega - vy
-        return (stretcher_bar.potential(par[k + drive_rod.K_], par[k + drive_rod.PLAY_],
-                                        par[k + drive_rod.EPS_], stretch),
-                stretcher_bar.dissipation(par[k + drive_rod.C_], par[k + drive_rod.PLAY_],
-                                          par[k + drive_rod.EPS_], stretch, rate),
-                lateral, vertical)
+        energy, dissipated = stretcher_bar.storage(
+            par[k + drive_rod.K_], par[k + drive_rod.C_], par[k + drive_rod.PLAY_],
+            par[k + drive_rod.EPS_], stretch, rate)
+        return energy, dissipated, lateral, vertical
     if kind != eq.HOPPER_WALLS:
         return 0.0, 0.0, lateral, vertical
     offset, penetration = py - y, pz - z

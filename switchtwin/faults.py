@@ -12,7 +12,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from switchtwin.parts.drive import CAM_ANGLE, CAM_SPEED, CURRENT
+from switchtwin.parts.drive import CAM_ANGLE, CAM_SPEED
 from switchtwin.errors import InputError, require_nonnegative, require_positive
 from switchtwin.events import cut
 from switchtwin.parts.drive import TERMINALS

@@ -30,7 +30,6 @@ from switchtwin.assembly import Assembly
 from switchtwin.control.cascade import CascadedPI
 from switchtwin.design import Design
 from switchtwin.errors import SwitchtwinError
-from switchtwin.parts import stock_rail
 from switchtwin.parts import support as support_part
 from switchtwin.parts.drive import CAM_ANGLE, CAM_SPEED, CURRENT, MOTOR_ANGLE, MOTOR_SPEED
 from switchtwin.sensors import Sensors

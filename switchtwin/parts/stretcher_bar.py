@@ -86,6 +86,15 @@ def dissipation(damping, play, eps, stretch, stretch_rate):
     return damping * fade * stretch_rate * stretch_rate
 
 
+@njit(cache=True, error_model="numpy")
+def storage(stiffness, damping, play, eps, stretch, stretch_rate):
+    """(elastic energy [J], power its damper dissipates [W]) at ``stretch`` [m] and its
+    rate [m/s]: :func:`potential` and :func:`dissipation` together, as the energy ledger
+    books every link on this law (the bar, a drive rod, a back drive)."""
+    return (potential(stiffness, play, eps, stretch),
+            dissipation(damping, play, eps, stretch, stretch_rate))
+
+
 @dataclass(frozen=True)
 class StretcherBarLaw:
     """stiffness k: the bar's axial stiffness [N/m]; damping c [N s/m]; play p: the total
